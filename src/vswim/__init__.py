@@ -1,0 +1,25 @@
+"""vswim: constrained Stokes dynamics and stroke optimisation of sphere-and-arm micro-robots.
+
+Everything is float64: enable JAX's x64 mode (``JAX_ENABLE_X64=1`` or
+``jax.config.update("jax_enable_x64", True)``) before creating any array.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from vswim import analytic as analytic
+from vswim._checks import PrecisionError as PrecisionError
+from vswim.dynamics import Instant as Instant
+from vswim.dynamics import StrokeInfeasibleError as StrokeInfeasibleError
+from vswim.dynamics import SwimResult as SwimResult
+from vswim.dynamics import instantaneous as instantaneous
+from vswim.dynamics import simulate as simulate
+from vswim.geometry import LinearRobot as LinearRobot
+from vswim.geometry import VRobot as VRobot
+from vswim.hydrodynamics import MODELS as MODELS
+from vswim.stroke import FourierStroke as FourierStroke
+from vswim.stroke import harmonic_stroke as harmonic_stroke
+
+try:
+    __version__ = version("vswim")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"

@@ -1,0 +1,86 @@
+"""Input checks shared by the public entry points.
+
+Value checks run only on concrete inputs: under ``jit``/``vmap`` the values are tracers and the
+caller is responsible (``SwimResult.clearance`` reports feasibility inside transformations).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+class PrecisionError(RuntimeError):
+    """Raised when JAX's 64-bit mode is off: vswim's drift is a 1e-6 fraction of what it averages."""
+
+
+def require_x64(entry_point: str) -> None:
+    """Raise :class:`PrecisionError` unless ``jax_enable_x64`` is on."""
+    if not jax.config.read("jax_enable_x64"):
+        raise PrecisionError(
+            f"{entry_point} needs float64 but JAX's x64 mode is off. Set JAX_ENABLE_X64=1 or call "
+            "jax.config.update('jax_enable_x64', True) before JAX creates its first array "
+            "(at eps = delta = 1e-3 the drift is a 1e-6 fraction of the velocity it averages, "
+            "so float32 returns noise)."
+        )
+
+
+def is_concrete(x: Any) -> bool:
+    """True when ``x`` holds actual numbers rather than a JAX tracer."""
+    return not isinstance(x, jax.core.Tracer)
+
+
+def as_float64(name: str, value: Any) -> jax.Array:
+    """Convert ``value`` to a float64 array, naming ``name`` if it is not a real number array."""
+    if isinstance(value, jax.core.Tracer):
+        return value.astype(jnp.float64) if jnp.issubdtype(value.dtype, jnp.number) else value
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a real number, got the boolean {value!r}")
+    try:
+        arr = np.asarray(value)
+    except Exception as err:  # pragma: no cover - numpy's own message is appended
+        raise TypeError(f"{name} must be a real number, got {value!r}") from err
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)
+    ):
+        raise TypeError(f"{name} must be a real number, got {value!r} of type {type(value).__name__}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return jnp.asarray(arr, dtype=jnp.float64)
+
+
+def check_range(
+    name: str,
+    value: jax.Array,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = True,
+    high_open: bool = True,
+) -> None:
+    """Raise ``ValueError`` naming ``name`` and the allowed interval if a concrete value leaves it."""
+    if not is_concrete(value):
+        return
+    arr = np.asarray(value)
+    ok = np.ones(arr.shape, dtype=bool)
+    if low is not None:
+        ok &= arr > low if low_open else arr >= low
+    if high is not None:
+        ok &= arr < high if high_open else arr <= high
+    if not np.all(ok):
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        lo = "-inf" if low is None else _fmt(low)
+        hi = "inf" if high is None else _fmt(high)
+        bad = arr[~ok].ravel()[0] if arr.ndim else arr
+        raise ValueError(f"{name} must lie in {left}{lo}, {hi}{right}, got {float(bad)!r}")
+
+
+def _fmt(x: float) -> str:
+    if x == math.pi:
+        return "pi"
+    return repr(x)

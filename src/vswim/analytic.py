@@ -1,0 +1,126 @@
+"""Closed-form small-amplitude results: the seed paper's formulas and the linear robot's.
+
+All leading order in ``eps`` (stroke amplitude) and ``delta`` (sphere size), in the units of
+DESIGN.md §1. The paper's formulas hold for its printed coupling (model ``paper``); the physical
+Oseen coupling is half as strong, so at leading order the ``oseen`` and ``rpy`` drifts are half
+of these (``coupling(hydro)``). Powers are zeroth order in ``delta`` and so the same for every
+model.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from vswim.hydrodynamics import check_model
+from vswim.stroke import FourierStroke
+
+__all__ = [
+    "RHO_MAX_DRIFT",
+    "U",
+    "coupling",
+    "shape_correlation",
+    "drift",
+    "harmonic_drift",
+    "power",
+    "harmonic_power",
+    "harmonic_efficiency",
+    "printed_efficiency",
+    "linear_drift",
+]
+
+#: ``rho`` maximising ``U(pi/2, rho) = 3 rho (4 + rho) / (2 (1 + 2 rho)^3)``: the root of
+#: ``rho^2 + 7 rho - 2 = 0``.
+RHO_MAX_DRIFT: float = (np.sqrt(57.0) - 7.0) / 2.0
+
+
+def coupling(hydro: str) -> float:
+    """Leading-order hydrodynamic coupling relative to the paper's: 1 for ``paper``, 1/2 else."""
+    check_model(hydro)
+    return 1.0 if hydro == "paper" else 0.5
+
+
+def U(Phi: jax.Array | float, rho: jax.Array | float) -> jax.Array:
+    """The paper's drift function (eq. V)
+
+    ``U(Phi, rho) = 3 rho / (2 (1 + 2 rho)^3) [4 sin(Phi) (1 - 6 rho cos^2 Phi) + rho / sin^2 Phi]``.
+    """
+    Phi, rho = jnp.asarray(Phi), jnp.asarray(rho)
+    s, c = jnp.sin(Phi), jnp.cos(Phi)
+    return 3.0 * rho / (2.0 * (1.0 + 2.0 * rho) ** 3) * (4.0 * s * (1.0 - 6.0 * rho * c**2) + rho / s**2)
+
+
+def shape_correlation(stroke: FourierStroke) -> jax.Array:
+    """``<q~_1 dq~_2/dtau> = (1/2) sum_k k (C[0,k] S[1,k] - S[0,k] C[1,k])`` (V-robot: ``<l~ phi~_tau>``)."""
+    k = jnp.arange(1, stroke.modes + 1)
+    c, s = stroke.cos, stroke.sin
+    return 0.5 * jnp.sum(k * (c[0] * s[1] - s[0] * c[1]))
+
+
+def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: str = "paper") -> jax.Array:
+    """V-robot drift ``V = 2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` (eq. V), scaled by ``coupling``."""
+    return coupling(hydro) * 2.0 * eps**2 * delta * U(Phi, rho) * shape_correlation(stroke)
+
+
+def harmonic_drift(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
+    """V-robot drift for the harmonic stroke: ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
+    return coupling(hydro) * eps**2 * delta * U(Phi, rho) * jnp.sin(theta)
+
+
+def power(Phi, rho, eps, stroke: FourierStroke) -> jax.Array:
+    """V-robot mean power (eq. P4) for any Fourier stroke:
+
+    ``P = 6 eps^2 rho / (1 + 2 rho)^2 <l~_tau^2 + phi~_tau^2 + 2 rho (l~_tau sin Phi + phi~_tau cos Phi)^2>``.
+    """
+    k = jnp.arange(1, stroke.modes + 1)
+    c, s = stroke.cos, stroke.sin
+    # <a_tau b_tau> = (1/2) sum_k k^2 (C_a C_b + S_a S_b) for a, b in {l~, phi~}
+    ll = 0.5 * jnp.sum(k**2 * (c[0] ** 2 + s[0] ** 2))
+    pp = 0.5 * jnp.sum(k**2 * (c[1] ** 2 + s[1] ** 2))
+    lp = 0.5 * jnp.sum(k**2 * (c[0] * c[1] + s[0] * s[1]))
+    sn, cs = jnp.sin(Phi), jnp.cos(Phi)
+    mixed = ll * sn**2 + pp * cs**2 + 2.0 * lp * sn * cs
+    return 6.0 * eps**2 * rho / (1.0 + 2.0 * rho) ** 2 * (ll + pp + 2.0 * rho * mixed)
+
+
+def harmonic_power(Phi, rho, eps, theta) -> jax.Array:
+    """Harmonic-stroke power (eq. P5): ``P = 6 eps^2 rho W / (1 + 2 rho)^2``,
+    ``W = 1 + rho (1 + sin(2 Phi) cos(theta))``."""
+    w = 1.0 + rho * (1.0 + jnp.sin(2.0 * Phi) * jnp.cos(theta))
+    return 6.0 * eps**2 * rho * w / (1.0 + 2.0 * rho) ** 2
+
+
+def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
+    """Lighthill efficiency ``E = 3 V^2 / P`` of the harmonic stroke, from eqs. VV and P5:
+
+    ``E = eps^2 delta^2 sin^2(theta) U^2 (1 + 2 rho)^2 / (2 rho W)`` (times ``coupling^2``).
+    The paper's printed eq. P6 has a different, wrong prefactor: see :func:`printed_efficiency`.
+    """
+    v = harmonic_drift(Phi, rho, delta, eps, theta, hydro)
+    return 3.0 * v**2 / harmonic_power(Phi, rho, eps, theta)
+
+
+def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
+    """Eq. P6 exactly as printed: ``eps^2 delta^2 9 rho / (8 (1 + 2 rho)^4) U^2 sin^2(theta) / W``.
+
+    Kept to document the slip: it is not ``3 V^2 / P`` (its maximum is about 0.01, not 0.89).
+    """
+    w = 1.0 + rho * (1.0 + jnp.sin(2.0 * Phi) * jnp.cos(theta))
+    pref = 9.0 * rho / (8.0 * (1.0 + 2.0 * rho) ** 4)
+    return eps**2 * delta**2 * pref * U(Phi, rho) ** 2 / w * jnp.sin(theta) ** 2
+
+
+def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen") -> jax.Array:
+    """Drift of the linear three-sphere robot with equal mean arms, leading order:
+
+    ``V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 * eps^2 delta <l~1 dl~2/dtau>`` for Oseen coupling,
+    with the radii normalised to mean 1 (equal spheres: ``V = (7/18) eps^2 delta <l~1 l~2_tau>``,
+    i.e. ``(7/36) eps^2 delta sin(theta)`` for the harmonic stroke; Golestanian & Ajdari 2008,
+    ``K = 7 a / (24 L^2)``). Derived by expanding the force balance to first order in the
+    coupling and second order in ``eps``. Twice this for the ``paper`` coupling.
+    """
+    r = jnp.asarray(radii)
+    r = 3.0 * r / jnp.sum(r)
+    kappa = 3.5 * r[0] * r[1] * r[2] / jnp.sum(r) ** 2
+    return 2.0 * coupling(hydro) * kappa * eps**2 * delta * shape_correlation(stroke)

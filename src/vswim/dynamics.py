@@ -1,0 +1,284 @@
+"""Constrained Stokes dynamics of a planar body of spheres with a prescribed stroke.
+
+At zero Reynolds number and with massless spheres and arms the dynamics is instantaneous and
+linear. For a shape ``q(tau)`` the sphere centres are ``x_nu = c + Rot(alpha) b_nu(q)`` with
+``c`` the body origin, ``alpha`` the heading and ``b_nu`` the body-frame positions of the robot.
+In the body frame (``alpha = 0``, ``c = 0``) the sphere velocities are
+
+    v = T w + J dq/dtau,    w = (U_x, U_y, Omega),
+
+with ``T`` the rigid-body modes (two translations and a rotation about the body origin) and
+``J = db/dq``. The shape is enforced by the arms, so the only unknowns are ``w`` and the
+Lagrange multipliers of the shape constraints (for the V-robot the arm tension ``f`` and the
+bending moment ``g`` of eqs. Lagr-contstr ... eqns-main-final). With friction ``F = -R v``:
+
+    T^T F = 0                      (no net force, no net torque: generalised forces of X, Y, alpha)
+    lambda = -J^T F                (multipliers: Q_alpha + lambda_alpha = 0 for the shape coordinates)
+    P = -F . v = lambda . dq/dtau  (power delivered by the arms)
+
+Period means over ``N`` uniform samples converge spectrally for a smooth stroke. Units: time in
+``1/omega`` (so ``t = tau``), lengths in ``L``, forces in ``6 pi eta R_char L omega``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import operator
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from vswim._checks import as_float64, check_range, is_concrete, require_x64
+from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
+from vswim.hydrodynamics import check_model, resistance_matrix
+from vswim.stroke import FourierStroke, synthesise
+
+__all__ = ["Instant", "SwimResult", "instantaneous", "simulate", "StrokeInfeasibleError"]
+
+
+class StrokeInfeasibleError(ValueError):
+    """A stroke makes two spheres overlap, or an arm length non-positive, at some instant."""
+
+
+class Instant(NamedTuple):
+    """Solution of the instantaneous force and torque balance at one shape.
+
+    Attributes:
+        body_velocity: ``w = (U_x, U_y, Omega)`` of the body origin, in the body frame.
+        velocities: sphere velocities ``v_nu``, shape ``(n, 2)``.
+        forces: hydrodynamic friction forces ``F_nu`` on the spheres, shape ``(n, 2)``.
+        multipliers: ``lambda = -J^T F``, one per shape coordinate (V-robot: ``(f, g)``).
+        power: ``-sum_nu F_nu . v_nu``, the rate of work of the arms on the fluid.
+    """
+
+    body_velocity: jax.Array
+    velocities: jax.Array
+    forces: jax.Array
+    multipliers: jax.Array
+    power: jax.Array
+
+
+class SwimResult(NamedTuple):
+    """One period of swimming, sampled at ``N`` uniform phases.
+
+    Scalars (float64): ``drift`` ``V = <U_x>`` (units ``L omega``; for robots that do not turn,
+    the mean velocity of every point of the body), ``power`` ``P = <-sum F . v>`` (units
+    ``6 pi eta R_char L^2 omega^2``) and Lighthill ``efficiency`` ``E = (sum_nu R_nu) V^2 / P``.
+
+    Time series, leading axis ``N``: ``tau``; ``shape`` ``q`` and ``shape_rate`` ``dq/dtau``,
+    ``(N, m)``; ``body_velocity`` ``(U_x, U_y, Omega)`` in the body frame, ``(N, 3)``;
+    ``multipliers`` ``(N, m)`` (V-robot: arm tension ``f``, bending moment ``g``);
+    ``forces`` on the spheres in the body frame, ``(N, n, 2)``; ``instantaneous_power``, ``(N,)``;
+    ``positions`` of the sphere centres in the lab frame, starting from the body origin at
+    ``(0, 0)`` with heading 0, ``(N, n, 2)``; ``heading`` ``alpha``, ``(N,)``; ``clearance``,
+    the smallest gap ``|x_nu - x_mu| - a_nu - a_mu`` between sphere surfaces, ``(N,)``.
+
+    Over the whole period: ``displacement`` of the body origin, ``(2,)``, and ``rotation``.
+    """
+
+    drift: jax.Array
+    power: jax.Array
+    efficiency: jax.Array
+    tau: jax.Array
+    shape: jax.Array
+    shape_rate: jax.Array
+    body_velocity: jax.Array
+    multipliers: jax.Array
+    forces: jax.Array
+    instantaneous_power: jax.Array
+    positions: jax.Array
+    heading: jax.Array
+    clearance: jax.Array
+    displacement: jax.Array
+    rotation: jax.Array
+
+
+def rigid_modes(b: jax.Array) -> jax.Array:
+    """Sphere velocities of unit ``U_x``, ``U_y`` and ``Omega`` (about the origin), ``(2n, 3)``."""
+    ones, zeros = jnp.ones(b.shape[0]), jnp.zeros(b.shape[0])
+    ux = jnp.stack([ones, zeros], axis=1).reshape(-1)
+    uy = jnp.stack([zeros, ones], axis=1).reshape(-1)
+    omega = jnp.stack([-b[:, 1], b[:, 0]], axis=1).reshape(-1)
+    return jnp.stack([ux, uy, omega], axis=1)
+
+
+def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
+    """Solve the force- and torque-free motion of ``robot`` at shape ``q`` changing at ``q_rate``."""
+    b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
+    resistance = resistance_matrix(hydro, b, robot.drag_radii(), robot.delta)
+    modes = rigid_modes(b)
+    v_shape = v_shape.reshape(-1)
+    modes_r = modes.T @ resistance
+    w = jnp.linalg.solve(modes_r @ modes, -modes_r @ v_shape)
+    v = modes @ w + v_shape
+    forces = -(resistance @ v)
+    _, pullback = jax.vjp(robot.body_positions, q)
+    (j_t_f,) = pullback(forces.reshape(b.shape))
+    return Instant(
+        body_velocity=w,
+        velocities=v.reshape(b.shape),
+        forces=forces.reshape(b.shape),
+        multipliers=-j_t_f,
+        power=-(forces @ v),
+    )
+
+
+def _clearance(robot: Robot, b: jax.Array) -> jax.Array:
+    a = physical_radii(robot)
+    gaps = [
+        jnp.sqrt(jnp.sum((b[nu] - b[mu]) ** 2)) - a[nu] - a[mu]
+        for nu, mu in itertools.combinations(range(b.shape[0]), 2)
+    ]
+    return jnp.min(jnp.stack(gaps))
+
+
+def _phase_integral(rate_hat: jax.Array, shift: jax.Array, tau: jax.Array) -> jax.Array:
+    """``int_0^tau exp(i shift s) f(s) ds`` for ``f`` given by its FFT ``rate_hat / N``.
+
+    Exact for a trigonometric polynomial of degree below ``N / 2``: each mode
+    ``exp(i k s)`` integrates to ``(exp(i mu tau) - 1) / (i mu)`` with ``mu = k + shift``
+    (``tau`` when ``mu = 0``). The Nyquist mode of an even ``N`` is dropped.
+    """
+    n = rate_hat.shape[0]
+    k_np = np.fft.fftfreq(n, d=1.0 / n)
+    k = jnp.asarray(k_np)
+    keep = jnp.asarray(np.abs(k_np) < n / 2, dtype=jnp.float64)
+    mu = k + shift
+    small = jnp.abs(mu) < 1e-9
+    mu_safe = jnp.where(small, 1.0, mu)
+    phase = 1j * mu_safe[None, :] * tau[:, None]
+    kernel = jnp.where(small[None, :], tau[:, None] + 0.5j * mu[None, :] * tau[:, None] ** 2,
+                       jnp.expm1(phase) / (1j * mu_safe[None, :]))
+    return kernel @ (keep * rate_hat / n)
+
+
+def _lab_frame(b: jax.Array, w: jax.Array, tau: jax.Array):
+    """Heading, origin path and sphere positions in the lab frame from body-frame velocities."""
+    n = tau.shape[0]
+    omega_hat = jnp.fft.fft(w[:, 2])
+    mean_rate = jnp.real(omega_hat[0]) / n
+    heading = jnp.real(_phase_integral(omega_hat, jnp.zeros(()), tau))
+    # With alpha = mean_rate * tau + alpha~, the lab velocity exp(i alpha) u is
+    # exp(i mean_rate tau) times the periodic exp(i alpha~) u, integrated mode by mode.
+    periodic = jnp.exp(1j * (heading - mean_rate * tau)) * (w[:, 0] + 1j * w[:, 1])
+    periodic_hat = jnp.fft.fft(periodic)
+    origin = _phase_integral(periodic_hat, mean_rate, tau)
+    full = jnp.asarray([2.0 * np.pi])
+    end = _phase_integral(periodic_hat, mean_rate, full)[0]
+    spheres = origin[:, None] + jnp.exp(1j * heading)[:, None] * (b[..., 0] + 1j * b[..., 1])
+    positions = jnp.stack([jnp.real(spheres), jnp.imag(spheres)], axis=-1)
+    displacement = jnp.stack([jnp.real(end), jnp.imag(end)])
+    return heading, positions, displacement, 2.0 * np.pi * mean_rate
+
+
+def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, samples: int):
+    shape = synthesise(robot.reference_shape(), stroke, eps, samples)
+    inst = jax.vmap(lambda q, dq: instantaneous(robot, q, dq, hydro))(shape.q, shape.q_rate)
+    b = jax.vmap(robot.body_positions)(shape.q)
+    heading, positions, displacement, rotation = _lab_frame(b, inst.body_velocity, shape.tau)
+    drift = jnp.mean(inst.body_velocity[:, 0])
+    power = jnp.mean(inst.power)
+    return SwimResult(
+        drift=drift,
+        power=power,
+        efficiency=jnp.sum(robot.drag_radii()) * drift**2 / power,
+        tau=shape.tau,
+        shape=shape.q,
+        shape_rate=shape.q_rate,
+        body_velocity=inst.body_velocity,
+        multipliers=inst.multipliers,
+        forces=inst.forces,
+        instantaneous_power=inst.power,
+        positions=positions,
+        heading=heading,
+        clearance=jax.vmap(lambda x: _clearance(robot, x))(b),
+        displacement=displacement,
+        rotation=rotation,
+    )
+
+
+_simulate_jit = jax.jit(_simulate, static_argnames=("hydro", "samples"))
+
+_ROBOTS = (VRobot, LinearRobot)
+
+
+def simulate(
+    robot: Robot,
+    stroke: FourierStroke,
+    *,
+    eps: float | jax.Array,
+    hydro: str = "paper",
+    samples: int = 256,
+) -> SwimResult:
+    """Simulate one period of ``robot`` running ``stroke`` at amplitude ``eps``.
+
+    The shape is ``q(tau) = q0 + eps * q~(tau)`` (see :mod:`vswim.stroke`). At each of
+    ``samples`` uniform phases the force- and torque-free motion is solved exactly within the
+    hydrodynamic model ``hydro`` (:mod:`vswim.hydrodynamics`); the period means give the drift,
+    power and efficiency. Jittable (``hydro`` and ``samples`` static), vmappable over robots and
+    strokes, differentiable in every float input.
+
+    Args:
+        robot: a :class:`~vswim.VRobot` or :class:`~vswim.LinearRobot`.
+        stroke: the shape oscillation, a :class:`~vswim.FourierStroke` with ``K`` modes.
+        eps: stroke amplitude ``eps >= 0`` (units of ``L`` for lengths, radians for angles).
+        hydro: ``"paper"``, ``"oseen"`` or ``"rpy"``.
+        samples: number ``N >= 2 K + 1`` of uniform phases per period.
+
+    Raises:
+        PrecisionError: JAX's x64 mode is off.
+        ValueError: an argument is out of range (the message names it).
+        StrokeInfeasibleError: with concrete inputs, two spheres overlap or an arm length is
+            non-positive at some sample. Under ``jit``/``vmap`` check ``result.clearance > 0``.
+    """
+    require_x64("vswim.simulate")
+    check_model(hydro)
+    if not isinstance(robot, _ROBOTS):
+        raise TypeError(
+            f"robot must be a VRobot or LinearRobot, got {type(robot).__name__}"
+        )
+    if not isinstance(stroke, FourierStroke):
+        raise TypeError(f"stroke must be a FourierStroke, got {type(stroke).__name__}")
+    try:
+        samples = operator.index(samples)
+    except TypeError:
+        raise TypeError(f"samples must be an integer, got {samples!r}") from None
+    if samples < 2 * stroke.modes + 1:
+        raise ValueError(
+            f"samples must be at least 2 K + 1 = {2 * stroke.modes + 1} to resolve a stroke of "
+            f"K = {stroke.modes} modes, got {samples}"
+        )
+    eps = as_float64("eps", eps)
+    check_range("eps", eps, low=0.0, low_open=False)
+    if eps.shape != ():
+        raise ValueError(f"eps must be a scalar, got shape {eps.shape}; vmap over it instead")
+    result = _simulate_jit(robot, stroke, eps, hydro=hydro, samples=samples)
+    leaves = jax.tree_util.tree_leaves((robot, stroke, eps))
+    if all(is_concrete(x) for x in leaves):
+        _check_feasible(robot, result)
+    return result
+
+
+def _check_feasible(robot: Robot, result: SwimResult) -> None:
+    """Raise :class:`StrokeInfeasibleError` or ``FloatingPointError`` for a bad concrete result."""
+    arms = np.asarray(jax.vmap(robot.arm_lengths)(result.shape))
+    if np.any(arms <= 0):
+        j, i = np.unravel_index(np.argmin(arms), arms.shape)
+        raise StrokeInfeasibleError(
+            f"the stroke makes arm {i} non-positive (length {arms[j, i]:.4g}) at tau = "
+            f"{float(result.tau[j]):.4g}; arm lengths must stay > 0: reduce eps or the "
+            "amplitude of the length coefficients"
+        )
+    clearance = np.asarray(result.clearance)
+    if np.any(clearance <= 0):
+        j = int(np.argmin(clearance))
+        raise StrokeInfeasibleError(
+            f"the stroke makes spheres overlap (gap {clearance[j]:.4g} L between surfaces) at "
+            f"tau = {float(result.tau[j]):.4g}; sphere centres must stay farther apart than the "
+            "sum of their radii a = (2 delta / 3) R: reduce eps or delta, or open the angle Phi"
+        )
+    for name in ("drift", "power", "efficiency"):
+        if not np.isfinite(float(getattr(result, name))):
+            raise FloatingPointError(f"simulate produced a non-finite {name}; please report this")
