@@ -15,7 +15,7 @@ import numpy as np
 
 
 class PrecisionError(RuntimeError):
-    """Raised when JAX's 64-bit mode is off: vswim's drift is a 1e-6 fraction of what it averages."""
+    """JAX's 64-bit mode is off: the drift is a 1e-6 fraction of what is averaged, so noise."""
 
 
 def require_x64(entry_point: str) -> None:
@@ -47,7 +47,9 @@ def as_float64(name: str, value: Any) -> jax.Array:
     if arr.dtype == object or not (
         np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)
     ):
-        raise TypeError(f"{name} must be a real number, got {value!r} of type {type(value).__name__}")
+        raise TypeError(
+            f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return jnp.asarray(arr, dtype=jnp.float64)
@@ -62,7 +64,7 @@ def check_range(
     low_open: bool = True,
     high_open: bool = True,
 ) -> None:
-    """Raise ``ValueError`` naming ``name`` and the allowed interval if a concrete value leaves it."""
+    """Raise ``ValueError`` naming ``name`` and the allowed interval if a concrete value is out."""
     if not is_concrete(value):
         return
     arr = np.asarray(value)
@@ -83,4 +85,6 @@ def check_range(
 def _fmt(x: float) -> str:
     if x == math.pi:
         return "pi"
-    return repr(x)
+    if float(x).is_integer():
+        return str(int(x))
+    return repr(float(x))

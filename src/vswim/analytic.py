@@ -20,14 +20,14 @@ __all__ = [
     "RHO_MAX_DRIFT",
     "U",
     "coupling",
-    "shape_correlation",
     "drift",
     "harmonic_drift",
-    "power",
-    "harmonic_power",
     "harmonic_efficiency",
-    "printed_efficiency",
+    "harmonic_power",
     "linear_drift",
+    "power",
+    "printed_efficiency",
+    "shape_correlation",
 ]
 
 #: ``rho`` maximising ``U(pi/2, rho) = 3 rho (4 + rho) / (2 (1 + 2 rho)^3)``: the root of
@@ -42,36 +42,45 @@ def coupling(hydro: str) -> float:
 
 
 def U(Phi: jax.Array | float, rho: jax.Array | float) -> jax.Array:
-    """The paper's drift function (eq. V)
+    """The paper's drift function (eq. V)::
 
-    ``U(Phi, rho) = 3 rho / (2 (1 + 2 rho)^3) [4 sin(Phi) (1 - 6 rho cos^2 Phi) + rho / sin^2 Phi]``.
+    U(Phi, rho) = 3 rho / (2 (1 + 2 rho)^3) [4 sin(Phi) (1 - 6 rho cos^2 Phi) + rho / sin^2 Phi]
     """
     Phi, rho = jnp.asarray(Phi), jnp.asarray(rho)
     s, c = jnp.sin(Phi), jnp.cos(Phi)
-    return 3.0 * rho / (2.0 * (1.0 + 2.0 * rho) ** 3) * (4.0 * s * (1.0 - 6.0 * rho * c**2) + rho / s**2)
+    return (
+        3.0
+        * rho
+        / (2.0 * (1.0 + 2.0 * rho) ** 3)
+        * (4.0 * s * (1.0 - 6.0 * rho * c**2) + rho / s**2)
+    )
 
 
 def shape_correlation(stroke: FourierStroke) -> jax.Array:
-    """``<q~_1 dq~_2/dtau> = (1/2) sum_k k (C[0,k] S[1,k] - S[0,k] C[1,k])`` (V-robot: ``<l~ phi~_tau>``)."""
+    """Correlation ``<q~_1 dq~_2/dtau>`` (V-robot: ``<l~ phi~_tau>``) of a Fourier stroke:
+
+    ``(1/2) sum_k k (C[0,k] S[1,k] - S[0,k] C[1,k])``.
+    """
     k = jnp.arange(1, stroke.modes + 1)
     c, s = stroke.cos, stroke.sin
     return 0.5 * jnp.sum(k * (c[0] * s[1] - s[0] * c[1]))
 
 
 def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: str = "paper") -> jax.Array:
-    """V-robot drift ``V = 2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` (eq. V), scaled by ``coupling``."""
+    """V-robot drift ``V = 2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` (eq. V), times ``coupling``."""
     return coupling(hydro) * 2.0 * eps**2 * delta * U(Phi, rho) * shape_correlation(stroke)
 
 
 def harmonic_drift(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
-    """V-robot drift for the harmonic stroke: ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
+    """Harmonic-stroke V-robot drift ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
     return coupling(hydro) * eps**2 * delta * U(Phi, rho) * jnp.sin(theta)
 
 
 def power(Phi, rho, eps, stroke: FourierStroke) -> jax.Array:
-    """V-robot mean power (eq. P4) for any Fourier stroke:
+    """V-robot mean power (eq. P4) for any Fourier stroke::
 
-    ``P = 6 eps^2 rho / (1 + 2 rho)^2 <l~_tau^2 + phi~_tau^2 + 2 rho (l~_tau sin Phi + phi~_tau cos Phi)^2>``.
+    P = 6 eps^2 rho / (1 + 2 rho)^2
+        * <l~_tau^2 + phi~_tau^2 + 2 rho (l~_tau sin Phi + phi~_tau cos Phi)^2>
     """
     k = jnp.arange(1, stroke.modes + 1)
     c, s = stroke.cos, stroke.sin

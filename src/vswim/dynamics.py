@@ -12,8 +12,8 @@ with ``T`` the rigid-body modes (two translations and a rotation about the body 
 Lagrange multipliers of the shape constraints (for the V-robot the arm tension ``f`` and the
 bending moment ``g`` of eqs. Lagr-contstr ... eqns-main-final). With friction ``F = -R v``:
 
-    T^T F = 0                      (no net force, no net torque: generalised forces of X, Y, alpha)
-    lambda = -J^T F                (multipliers: Q_alpha + lambda_alpha = 0 for the shape coordinates)
+    T^T F = 0                      (no net force nor torque: generalised forces of X, Y, alpha)
+    lambda = -J^T F                (multipliers: Q_alpha + lambda_alpha = 0 for shape coordinates)
     P = -F . v = lambda . dq/dtau  (power delivered by the arms)
 
 Period means over ``N`` uniform samples converge spectrally for a smooth stroke. Units: time in
@@ -35,7 +35,7 @@ from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 from vswim.hydrodynamics import check_model, resistance_matrix
 from vswim.stroke import FourierStroke, synthesise
 
-__all__ = ["Instant", "SwimResult", "instantaneous", "simulate", "StrokeInfeasibleError"]
+__all__ = ["Instant", "StrokeInfeasibleError", "SwimResult", "instantaneous", "simulate"]
 
 
 class StrokeInfeasibleError(ValueError):
@@ -105,7 +105,7 @@ def rigid_modes(b: jax.Array) -> jax.Array:
 
 
 def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
-    """Solve the force- and torque-free motion of ``robot`` at shape ``q`` changing at ``q_rate``."""
+    """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``."""
     b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
     resistance = resistance_matrix(hydro, b, robot.drag_radii(), robot.delta)
     modes = rigid_modes(b)
@@ -149,8 +149,11 @@ def _phase_integral(rate_hat: jax.Array, shift: jax.Array, tau: jax.Array) -> ja
     small = jnp.abs(mu) < 1e-9
     mu_safe = jnp.where(small, 1.0, mu)
     phase = 1j * mu_safe[None, :] * tau[:, None]
-    kernel = jnp.where(small[None, :], tau[:, None] + 0.5j * mu[None, :] * tau[:, None] ** 2,
-                       jnp.expm1(phase) / (1j * mu_safe[None, :]))
+    kernel = jnp.where(
+        small[None, :],
+        tau[:, None] + 0.5j * mu[None, :] * tau[:, None] ** 2,
+        jnp.expm1(phase) / (1j * mu_safe[None, :]),
+    )
     return kernel @ (keep * rate_hat / n)
 
 
@@ -236,9 +239,7 @@ def simulate(
     require_x64("vswim.simulate")
     check_model(hydro)
     if not isinstance(robot, _ROBOTS):
-        raise TypeError(
-            f"robot must be a VRobot or LinearRobot, got {type(robot).__name__}"
-        )
+        raise TypeError(f"robot must be a VRobot or LinearRobot, got {type(robot).__name__}")
     if not isinstance(stroke, FourierStroke):
         raise TypeError(f"stroke must be a FourierStroke, got {type(stroke).__name__}")
     try:

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 from vswim._checks import as_float64, check_range, require_x64
 from vswim._pytree import pytree_dataclass
 
-__all__ = ["Robot", "VRobot", "LinearRobot", "physical_radii"]
+__all__ = ["LinearRobot", "Robot", "VRobot", "physical_radii"]
 
 
 class Robot(Protocol):

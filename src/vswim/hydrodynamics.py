@@ -49,7 +49,7 @@ def oseen_tensor(r: jax.Array) -> jax.Array:
 
 
 def pair_mobility(hydro: str, r: jax.Array, a_nu: jax.Array, a_mu: jax.Array, delta: jax.Array):
-    """Off-diagonal mobility block ``M_nu,mu`` (shape ``(2, 2)``) of the ``oseen``/``rpy`` models."""
+    """Off-diagonal mobility block ``M_nu,mu``, shape ``(2, 2)``, of ``oseen`` or ``rpy``."""
     if hydro == "oseen":
         return 0.5 * delta * oseen_tensor(r)
     if hydro == "rpy":
@@ -73,21 +73,20 @@ def resistance_matrix(
         delta: ``3 R_char / (2 L)``.
     """
     check_model(hydro)
-    n = positions.shape[0]
     radii = (2.0 * delta / 3.0) * drag_radii
-    if hydro == "paper":
-        diag, coupling = drag_radii, lambda nu, mu: -delta * drag_radii[nu] * drag_radii[mu] * (
-            oseen_tensor(positions[mu] - positions[nu])
-        )
-    else:
-        diag, coupling = 1.0 / drag_radii, lambda nu, mu: pair_mobility(
-            hydro, positions[mu] - positions[nu], radii[nu], radii[mu], delta
-        )
+
+    def coupling_block(nu: int, mu: int) -> jax.Array:
+        r = positions[mu] - positions[nu]
+        if hydro == "paper":
+            return -delta * drag_radii[nu] * drag_radii[mu] * oseen_tensor(r)
+        return pair_mobility(hydro, r, radii[nu], radii[mu], delta)
+
+    self_block = drag_radii if hydro == "paper" else 1.0 / drag_radii
     # Blocks are placed pair by pair so that no tensor is ever evaluated at r = 0 (whose
     # gradient would be NaN even if masked out afterwards).
-    matrix = jnp.kron(jnp.diag(diag), jnp.eye(2))
-    for nu, mu in itertools.combinations(range(n), 2):
-        block = coupling(nu, mu)
+    matrix = jnp.kron(jnp.diag(self_block), jnp.eye(2))
+    for nu, mu in itertools.combinations(range(positions.shape[0]), 2):
+        block = coupling_block(nu, mu)
         matrix = matrix.at[2 * nu : 2 * nu + 2, 2 * mu : 2 * mu + 2].set(block)
         matrix = matrix.at[2 * mu : 2 * mu + 2, 2 * nu : 2 * nu + 2].set(block.T)
     if hydro == "paper":

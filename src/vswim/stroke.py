@@ -19,7 +19,7 @@ import numpy as np
 from vswim._checks import as_float64, require_x64
 from vswim._pytree import pytree_dataclass
 
-__all__ = ["FourierStroke", "harmonic_stroke", "ShapeSamples", "sample_times", "synthesise"]
+__all__ = ["FourierStroke", "ShapeSamples", "harmonic_stroke", "sample_times", "synthesise"]
 
 
 @pytree_dataclass
@@ -108,5 +108,5 @@ def synthesise(q0: jax.Array, stroke: FourierStroke, eps: jax.Array, samples: in
     ktau = tau[:, None] * k[None, :]  # (N, K)
     cos_kt, sin_kt = jnp.cos(ktau), jnp.sin(ktau)
     q = q0[None, :] + eps * (cos_kt @ stroke.cos.T + sin_kt @ stroke.sin.T)
-    q_rate = eps * ((k * cos_kt) @ stroke.sin.T - (k * sin_kt) @ stroke.cos.T)
+    q_rate = eps * ((k[None, :] * cos_kt) @ stroke.sin.T - (k[None, :] * sin_kt) @ stroke.cos.T)
     return ShapeSamples(tau=tau, q=q, q_rate=q_rate)

@@ -1,0 +1,437 @@
+"""The simulator against the paper's asymptotics, physical invariants, gradients and bad input.
+
+Reference numbers come from closed forms (vswim.analytic, checked in test_analytic against the
+paper's reductions and published values), from Golestanian & Ajdari, from symmetry, or from
+finite differences; never from the simulator itself.
+"""
+
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import vswim
+from vswim import analytic
+from vswim.dynamics import _lab_frame
+
+SMALL = [  # (Phi, rho, theta): spread over the domain, away from the zeros of U
+    (1.2, 0.3, np.pi / 2),
+    (np.pi / 2, analytic.RHO_MAX_DRIFT, 1.0),
+    (0.7, 1.65, 2.0),
+    (2.0, 0.5, 2.5),
+]
+
+
+def _drift_ratio(Phi, rho, theta, eps, delta, hydro="paper"):
+    res = vswim.simulate(
+        vswim.VRobot(Phi, rho, delta),
+        vswim.harmonic_stroke(theta),
+        eps=eps,
+        hydro=hydro,
+        samples=32,
+    )
+    return res, float(res.drift) / (eps**2 * delta * np.sin(theta) * float(analytic.U(Phi, rho)))
+
+
+# --- small amplitude: the paper's asymptotic result ------------------------------------------
+
+
+@pytest.mark.parametrize(("Phi", "rho", "theta"), SMALL)
+def test_small_amplitude_drift_and_power_match_paper(Phi, rho, theta):
+    res, ratio = _drift_ratio(Phi, rho, theta, 1e-3, 1e-3)
+    assert ratio == pytest.approx(1.0, abs=5e-3)
+    p = float(analytic.harmonic_power(Phi, rho, 1e-3, theta))
+    assert float(res.power) == pytest.approx(p, rel=5e-3)
+    # and the error is first order: ten times smaller eps and delta, ten times smaller error
+    res_small, ratio_small = _drift_ratio(Phi, rho, theta, 1e-4, 1e-4)
+    assert 8.0 < abs(ratio - 1) / abs(ratio_small - 1) < 12.0
+    p_err = abs(float(res.power) / p - 1)
+    p_err_small = abs(
+        float(res_small.power) / float(analytic.harmonic_power(Phi, rho, 1e-4, theta)) - 1
+    )
+    assert 8.0 < p_err / p_err_small < 12.0
+
+
+def test_general_stroke_drift_matches_correlation_formula():
+    rng = np.random.default_rng(3)
+    stroke = vswim.FourierStroke(cos=rng.normal(size=(2, 3)) / 3, sin=rng.normal(size=(2, 3)) / 3)
+    Phi, rho, eps, delta = 1.3, 0.4, 1e-3, 1e-3
+    res = vswim.simulate(vswim.VRobot(Phi, rho, delta), stroke, eps=eps, samples=64)
+    assert float(res.drift) == pytest.approx(
+        float(analytic.drift(Phi, rho, delta, eps, stroke)), rel=5e-3
+    )
+    assert float(res.power) == pytest.approx(float(analytic.power(Phi, rho, eps, stroke)), rel=5e-3)
+
+
+def test_efficiency_is_sum_of_radii_times_v2_over_p():
+    res = vswim.simulate(
+        vswim.VRobot(1.0, 0.6, 0.05), vswim.harmonic_stroke(1.2), eps=0.2, samples=32
+    )
+    assert float(res.efficiency) == pytest.approx(
+        3 * float(res.drift) ** 2 / float(res.power), rel=1e-14
+    )
+    e_small = vswim.simulate(
+        vswim.VRobot(np.pi / 2, 0.154, 1e-3), vswim.harmonic_stroke(np.pi / 2), eps=1e-3, samples=32
+    ).efficiency
+    assert float(e_small) / 1e-12 == pytest.approx(0.885, abs=5e-3)  # DESIGN.md §3
+
+
+# --- hydrodynamic models -----------------------------------------------------------------------
+
+
+def test_oseen_drift_tends_to_half_paper_drift():
+    Phi, rho, theta = 1.2, 0.3, np.pi / 2
+    gaps = []
+    for delta in (1e-2, 1e-3):
+        _, paper = _drift_ratio(Phi, rho, theta, 1e-3, delta, "paper")
+        _, oseen = _drift_ratio(Phi, rho, theta, 1e-3, delta, "oseen")
+        gaps.append(abs(oseen / paper - 0.5))
+    assert gaps[1] < 2e-3
+    assert 6.0 < gaps[0] / gaps[1] < 14.0  # first order in delta
+
+
+def test_rpy_tends_to_oseen_at_second_order():
+    rel = []
+    for delta in (4e-2, 4e-3):
+        robot = vswim.VRobot(1.2, 0.3, delta)
+        d = {
+            h: float(
+                vswim.simulate(
+                    robot, vswim.harmonic_stroke(1.0), eps=1e-2, hydro=h, samples=32
+                ).drift
+            )
+            for h in ("oseen", "rpy")
+        }
+        rel.append(abs(d["rpy"] / d["oseen"] - 1))
+    assert 70.0 < rel[0] / rel[1] < 130.0
+
+
+def test_linear_robot_oseen_is_golestanian_ajdari():
+    theta = 1.1
+    for eps, delta in ((1e-3, 1e-3), (1e-4, 1e-4)):
+        res = vswim.simulate(
+            vswim.LinearRobot(delta),
+            vswim.harmonic_stroke(theta),
+            eps=eps,
+            hydro="oseen",
+            samples=32,
+        )
+        ratio = float(res.drift) / (7 / 36 * eps**2 * delta * np.sin(theta))
+        assert ratio == pytest.approx(1.0, abs=5e-3 if eps == 1e-3 else 5e-4)
+
+
+def test_linear_robot_unequal_spheres_match_perturbation_formula():
+    robot = vswim.LinearRobot(1e-3, radii=(0.5, 2.0, 1.0))
+    stroke = vswim.harmonic_stroke(0.8)
+    res = vswim.simulate(robot, stroke, eps=1e-3, hydro="oseen", samples=32)
+    v = float(analytic.linear_drift((0.5, 2.0, 1.0), 1e-3, 1e-3, stroke))
+    assert float(res.drift) == pytest.approx(v, rel=5e-3)
+
+
+# --- invariants ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_reciprocal_stroke_gives_no_drift(hydro):
+    robot = vswim.VRobot(1.1, 0.7, 0.05)
+    res = vswim.simulate(
+        robot, vswim.harmonic_stroke(0.0, theta1=0.3), eps=0.3, hydro=hydro, samples=64
+    )
+    scale = float(jnp.max(jnp.abs(res.body_velocity[:, 0])))
+    assert abs(float(res.drift)) < 1e-15 * scale
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_time_reversal_reverses_drift(hydro):
+    rng = np.random.default_rng(4)
+    stroke = vswim.FourierStroke(cos=rng.normal(size=(2, 2)) / 2, sin=rng.normal(size=(2, 2)) / 2)
+    robot = vswim.VRobot(0.9, 1.3, 0.04)
+    fwd = vswim.simulate(robot, stroke, eps=0.2, hydro=hydro, samples=64)
+    bwd = vswim.simulate(robot, stroke.time_reversed(), eps=0.2, hydro=hydro, samples=64)
+    assert float(bwd.drift) == pytest.approx(-float(fwd.drift), rel=1e-12)
+    assert float(bwd.power) == pytest.approx(float(fwd.power), rel=1e-12)
+
+
+def test_mirror_symmetry_about_open_angle():
+    x, rho, delta, eps = 0.5, 0.6, 0.05, 0.2
+    stroke = vswim.harmonic_stroke(1.0)
+    mirrored = vswim.FourierStroke(
+        cos=stroke.cos * jnp.array([[1.0], [-1.0]]), sin=stroke.sin * jnp.array([[1.0], [-1.0]])
+    )
+    for hydro in vswim.MODELS:
+        v_minus = vswim.simulate(
+            vswim.VRobot(np.pi / 2 - x, rho, delta), stroke, eps=eps, hydro=hydro
+        )
+        v_plus_m = vswim.simulate(
+            vswim.VRobot(np.pi / 2 + x, rho, delta), mirrored, eps=eps, hydro=hydro
+        )
+        # exact: reflecting x -> -x maps (pi/2 - x, phi~) onto (pi/2 + x, -phi~) swimming backwards
+        assert float(v_plus_m.drift) == pytest.approx(-float(v_minus.drift), rel=1e-12)
+    # the paper's V(pi/2 + x) = V(pi/2 - x) holds at leading order in eps
+    gaps = []
+    for eps in (1e-2, 1e-3):
+        v = [
+            vswim.simulate(vswim.VRobot(np.pi / 2 + s * x, rho, 1e-3), stroke, eps=eps).drift
+            for s in (1, -1)
+        ]
+        gaps.append(abs(float(v[0] / v[1]) - 1))
+    assert gaps[1] < 1e-4 and 50 < gaps[0] / gaps[1] < 200
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+@pytest.mark.parametrize(
+    "robot", [vswim.VRobot(0.8, 1.4, 0.08), vswim.LinearRobot(0.08, (1, 2, 0.5))]
+)
+def test_force_and_torque_free_and_power_balance(robot, hydro):
+    rng = np.random.default_rng(5)
+    stroke = vswim.FourierStroke(cos=rng.normal(size=(2, 2)) / 2, sin=rng.normal(size=(2, 2)) / 2)
+    res = vswim.simulate(robot, stroke, eps=0.2, hydro=hydro, samples=48)
+    forces = np.asarray(res.forces)
+    b = np.asarray(jax.vmap(robot.body_positions)(res.shape))
+    scale = np.abs(forces).max()
+    np.testing.assert_allclose(forces.sum(axis=1), 0.0, atol=1e-14 * scale)
+    torque = np.sum(b[..., 0] * forces[..., 1] - b[..., 1] * forces[..., 0], axis=1)
+    np.testing.assert_allclose(torque, 0.0, atol=1e-14 * scale)
+    # the arms' power equals multipliers times shape rates, and is never negative
+    arms = np.sum(np.asarray(res.multipliers) * np.asarray(res.shape_rate), axis=1)
+    np.testing.assert_allclose(res.instantaneous_power, arms, rtol=1e-12, atol=1e-16)
+    assert np.all(np.asarray(res.instantaneous_power) >= 0) and float(res.power) > 0
+    # symmetric robots neither turn nor drift sideways
+    np.testing.assert_allclose(res.body_velocity[:, 1:], 0.0, atol=1e-15)
+
+
+def test_multipliers_match_first_order_tension_and_bending_moment():
+    # zeroth order in delta: F_nu = -R_nu v_nu with X~ = -(2 R1 / 3) xi~, so
+    # F+ = -(2 R0 R1 / 3) xi_t and F- = -2 R1 y_t; then f = -(F+ cos phi + F- sin phi),
+    # g / l = F+ sin phi - F- cos phi (from lambda = F+, sigma = F-, paper eqs. eqns-main-final).
+    Phi, rho, eps = 1.1, 0.4, 1e-4
+    robot = vswim.VRobot(Phi, rho, 1e-6)
+    res = vswim.simulate(robot, vswim.harmonic_stroke(0.9), eps=eps, samples=32)
+    r0, r1, _ = np.asarray(robot.drag_radii())
+    l, phi = np.asarray(res.shape).T
+    dl, dphi = np.asarray(res.shape_rate).T
+    xi_t = dl * np.cos(phi) - l * np.sin(phi) * dphi
+    y_t = dl * np.sin(phi) + l * np.cos(phi) * dphi
+    f_plus, f_minus = -2 * r0 * r1 / 3 * xi_t, -2 * r1 * y_t
+    f = -(f_plus * np.cos(phi) + f_minus * np.sin(phi))
+    g = l * (f_plus * np.sin(phi) - f_minus * np.cos(phi))
+    np.testing.assert_allclose(res.multipliers[:, 0], f, rtol=1e-3, atol=1e-3 * np.abs(f).max())
+    np.testing.assert_allclose(res.multipliers[:, 1], g, rtol=1e-3, atol=1e-3 * np.abs(g).max())
+
+
+def test_trajectory_integrates_velocity_and_starts_at_the_shape():
+    robot = vswim.VRobot(1.0, 0.5, 0.05)
+    stroke = vswim.harmonic_stroke(1.3)
+    coarse = vswim.simulate(robot, stroke, eps=0.2, hydro="rpy", samples=32)
+    fine = vswim.simulate(robot, stroke, eps=0.2, hydro="rpy", samples=2048)
+    # trapezoidal cumulative integral of the fine velocity: independent of the spectral path
+    u = np.asarray(fine.body_velocity[:, 0])
+    u = np.append(u, u[0])
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * (2 * np.pi / 2048))])
+    np.testing.assert_allclose(coarse.positions[:, 0, 0], x[:-1:64], atol=1e-6 * np.abs(x).max())
+    np.testing.assert_allclose(
+        coarse.displacement, [2 * np.pi * float(coarse.drift), 0.0], atol=1e-15
+    )
+    b0 = robot.body_positions(coarse.shape[0])
+    np.testing.assert_allclose(coarse.positions[0], b0, atol=1e-15)
+    np.testing.assert_allclose(coarse.heading, 0.0, atol=1e-15)
+
+
+def test_lab_frame_of_a_turning_body_is_a_circle_arc():
+    # constant body velocity u along x and turning rate w: origin on a circle of radius u / w
+    n, u, w = 32, 0.7, 0.37
+    tau = jnp.asarray(2 * np.pi * np.arange(n) / n)
+    body = jnp.stack([jnp.full(n, u), jnp.zeros(n), jnp.full(n, w)], axis=1)
+    b = jnp.zeros((n, 1, 2))
+    heading, positions, displacement, rotation = _lab_frame(b, body, tau)
+    t = np.asarray(tau)
+    np.testing.assert_allclose(heading, w * t, atol=1e-13)
+    np.testing.assert_allclose(positions[:, 0, 0], u / w * np.sin(w * t), atol=1e-13)
+    np.testing.assert_allclose(positions[:, 0, 1], u / w * (1 - np.cos(w * t)), atol=1e-13)
+    np.testing.assert_allclose(
+        displacement,
+        [u / w * np.sin(2 * np.pi * w), u / w * (1 - np.cos(2 * np.pi * w))],
+        atol=1e-13,
+    )
+    assert float(rotation) == pytest.approx(2 * np.pi * w)
+
+
+def test_period_mean_converges_spectrally():
+    robot = vswim.VRobot(1.0, 0.5, 0.1)
+    stroke = vswim.harmonic_stroke(1.3)
+    exact = float(vswim.simulate(robot, stroke, eps=0.3, hydro="rpy", samples=256).drift)
+    errors = [
+        abs(float(vswim.simulate(robot, stroke, eps=0.3, hydro="rpy", samples=n).drift) / exact - 1)
+        for n in (8, 16, 32)
+    ]
+    # each doubling of N at least squares the error's smallness: geometric, not algebraic decay
+    assert errors[0] < 1e-2 and errors[1] < errors[0] ** 1.5 and errors[2] < 1e-13
+
+
+# --- transformations and gradients ------------------------------------------------------------
+
+
+def test_vmap_over_robots_and_strokes_equals_loop():
+    phis = jnp.array([0.7, 1.2, 2.0])
+    rhos = jnp.array([0.3, 1.0, 2.0])
+    thetas = jnp.array([0.5, 1.5, 2.5])
+
+    def drift(Phi, rho, theta):
+        return vswim.simulate(
+            vswim.VRobot(Phi, rho, 0.05),
+            vswim.harmonic_stroke(theta),
+            eps=0.2,
+            hydro="rpy",
+            samples=32,
+        ).drift
+
+    batched = jax.jit(jax.vmap(drift))(phis, rhos, thetas)
+    loop = [float(drift(p, r, t)) for p, r, t in zip(phis, rhos, thetas, strict=True)]
+    np.testing.assert_allclose(batched, loop, rtol=1e-13)
+    robots = jax.vmap(lambda p, r: vswim.VRobot(p, r, 0.05))(phis, rhos)
+    strokes = jax.vmap(vswim.harmonic_stroke)(thetas)
+    direct = jax.vmap(lambda r, s: vswim.simulate(r, s, eps=0.2, hydro="rpy", samples=32).drift)(
+        robots, strokes
+    )
+    np.testing.assert_allclose(direct, loop, rtol=1e-13)
+
+
+def _outputs(res):
+    return jnp.stack([res.drift, res.power, res.efficiency])
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_gradients_v_robot_every_float_input(hydro):
+    rng = np.random.default_rng(6)
+    c, s = rng.normal(size=(2, 2)) / 2, rng.normal(size=(2, 2)) / 2
+
+    @jax.jit
+    def f(Phi, rho, delta, eps, cos, sin):
+        robot = vswim.VRobot(Phi, rho, delta)
+        return _outputs(
+            vswim.simulate(robot, vswim.FourierStroke(cos, sin), eps=eps, hydro=hydro, samples=16)
+        )
+
+    check_grads(f, (1.1, 0.6, 0.08, 0.15, c, s), order=1, modes=("fwd", "rev"))
+
+
+def test_gradients_linear_robot_radii_and_eps():
+    @jax.jit
+    def f(delta, radii, eps, theta):
+        robot = vswim.LinearRobot(delta, radii)
+        return _outputs(
+            vswim.simulate(robot, vswim.harmonic_stroke(theta), eps=eps, hydro="rpy", samples=16)
+        )
+
+    check_grads(f, (0.08, jnp.array([1.0, 1.5, 0.7]), 0.15, 1.0), order=1, modes=("fwd", "rev"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_second_order_gradients(hydro):
+    @jax.jit
+    def f(Phi, rho, delta, eps, theta):
+        robot = vswim.VRobot(Phi, rho, delta)
+        return _outputs(
+            vswim.simulate(robot, vswim.harmonic_stroke(theta), eps=eps, hydro=hydro, samples=16)
+        )
+
+    check_grads(f, (1.1, 0.6, 0.08, 0.15, 1.0), order=2, modes=("fwd", "rev"))
+
+
+def test_gradient_of_drift_in_theta_is_analytic_at_small_amplitude():
+    # dV/dtheta = eps^2 delta U cos(theta) from eq. VV; a derivative the simulator never saw
+    Phi, rho, eps, delta, theta = 1.2, 0.3, 1e-3, 1e-3, 0.6
+    g = jax.grad(
+        lambda t: (
+            vswim.simulate(
+                vswim.VRobot(Phi, rho, delta), vswim.harmonic_stroke(t), eps=eps, samples=32
+            ).drift
+        )
+    )(theta)
+    expected = eps**2 * delta * float(analytic.U(Phi, rho)) * np.cos(theta)
+    assert float(g) == pytest.approx(expected, rel=5e-3)
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+
+ROBOT = vswim.VRobot(1.2, 0.3, 0.05)
+STROKE = vswim.harmonic_stroke(1.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"eps": -0.1}, ValueError, r"eps must lie in \[0, inf\), got -0.1"),
+        ({"eps": float("nan")}, ValueError, r"eps must be finite"),
+        ({"eps": [0.1, 0.2]}, ValueError, r"eps must be a scalar"),
+        (
+            {"hydro": "stokeslet"},
+            ValueError,
+            r"hydro must be one of 'paper', 'oseen', 'rpy', got 'stokeslet'",
+        ),
+        ({"samples": 2}, ValueError, r"samples must be at least 2 K \+ 1 = 3"),
+        ({"samples": 32.0}, TypeError, r"samples must be an integer"),
+        ({"stroke": "harmonic"}, TypeError, r"stroke must be a FourierStroke"),
+        ({"robot": (1.2, 0.3)}, TypeError, r"robot must be a VRobot or LinearRobot"),
+    ],
+)
+def test_bad_simulate_arguments_are_named(kwargs, error, match):
+    args = {"robot": ROBOT, "stroke": STROKE, "eps": 0.1, "hydro": "paper", "samples": 16} | kwargs
+    with pytest.raises(error, match=match):
+        vswim.simulate(args.pop("robot"), args.pop("stroke"), **args)
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_overlapping_spheres_are_refused(hydro):
+    # nearly closed V: sphere surfaces 1 and 2 meet when 2 l sin(phi) = 2 a1
+    robot = vswim.VRobot(0.05, 1.0, 0.1)  # a1 = 2 delta / 3 = 0.067 > l sin(Phi) = 0.05
+    with pytest.raises(vswim.StrokeInfeasibleError, match=r"spheres overlap .* at tau = "):
+        vswim.simulate(robot, STROKE, eps=0.01, hydro=hydro, samples=16)
+    # fine at rest, but the stroke closes the angle through phi = Phi - eps
+    robot = vswim.VRobot(0.3, 1.0, 0.1)
+    vswim.simulate(robot, STROKE, eps=0.1, hydro=hydro, samples=16)
+    with pytest.raises(vswim.StrokeInfeasibleError, match=r"spheres overlap"):
+        vswim.simulate(robot, STROKE, eps=0.25, hydro=hydro, samples=16)
+
+
+def test_non_positive_arm_is_refused():
+    with pytest.raises(
+        vswim.StrokeInfeasibleError, match=r"arm 0 non-positive \(length -0.2\) at tau = 3.142"
+    ):
+        vswim.simulate(vswim.LinearRobot(0.01), STROKE, eps=1.2, samples=16)
+
+
+def test_simulate_with_x64_off_is_a_clear_error():
+    code = (
+        "import jax, numpy as np\n"
+        "jax.config.update('jax_enable_x64', True)\n"
+        "import vswim\n"
+        "robot = vswim.VRobot(1.0, 0.5, 0.01); stroke = vswim.harmonic_stroke(1.0)\n"
+        "jax.config.update('jax_enable_x64', False)\n"
+        "try:\n"
+        "    vswim.simulate(robot, stroke, eps=0.1)\n"
+        "except vswim.PrecisionError as e:\n"
+        "    print('PrecisionError:', e)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert "PrecisionError: vswim.simulate needs float64" in out.stdout, out.stdout + out.stderr
+
+
+def test_no_recompilation_for_new_values():
+    from vswim.dynamics import _simulate_jit
+
+    vswim.simulate(ROBOT, STROKE, eps=0.1, samples=20)
+    before = _simulate_jit._cache_size()
+    for phi in (0.9, 1.4, 2.1):
+        vswim.simulate(
+            vswim.VRobot(phi, 0.5, 0.02), vswim.harmonic_stroke(phi), eps=0.05, samples=20
+        )
+    assert _simulate_jit._cache_size() == before

@@ -1,0 +1,98 @@
+"""Robots: radii normalisation, sphere positions, parameter checks, the x64 guard."""
+
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import vswim
+from vswim.geometry import physical_radii
+
+
+def test_v_robot_radii_follow_paper_eq_RRR():
+    robot = vswim.VRobot(Phi=1.0, rho=0.25, delta=0.01)
+    r0, r1, r2 = np.asarray(robot.drag_radii())
+    assert r0 + r1 + r2 == pytest.approx(3.0, rel=1e-15)
+    assert r1 / r0 == pytest.approx(0.25) and r1 == r2
+    assert r0 == pytest.approx(3 / 1.5)
+    np.testing.assert_allclose(physical_radii(robot), [2 * 0.01 / 3 * r for r in (r0, r1, r2)])
+
+
+def test_v_robot_positions_are_paper_eq_notat():
+    robot = vswim.VRobot(Phi=1.0, rho=0.5, delta=0.01)
+    l, phi = 1.1, 0.9
+    b = np.asarray(robot.body_positions(jnp.array([l, phi])))
+    np.testing.assert_allclose(b[0], [0, 0])
+    np.testing.assert_allclose(b[1], [l * np.cos(phi), l * np.sin(phi)])
+    np.testing.assert_allclose(b[2], [l * np.cos(phi), -l * np.sin(phi)])
+    assert np.linalg.norm(b[1] - b[0]) == pytest.approx(l)  # |r01| = l
+    assert np.linalg.norm(b[1] - b[2]) == pytest.approx(2 * l * np.sin(phi))  # |r21| = 2 y
+
+
+def test_linear_robot_radii_normalised_to_mean_one():
+    robot = vswim.LinearRobot(delta=0.02, radii=(1.0, 2.0, 3.0))
+    np.testing.assert_allclose(robot.drag_radii(), [0.5, 1.0, 1.5])
+    b = np.asarray(robot.body_positions(jnp.array([0.9, 1.2])))
+    np.testing.assert_allclose(b, [[0, 0], [0.9, 0], [2.1, 0]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"Phi": 0.0}, r"Phi must lie in \(0, pi\), got 0.0"),
+        ({"Phi": np.pi}, r"Phi must lie in \(0, pi\)"),
+        ({"Phi": 4.0}, r"Phi must lie in \(0, pi\), got 4.0"),
+        ({"Phi": -1.0}, r"Phi must lie in \(0, pi\)"),
+        ({"rho": 0.0}, r"rho must lie in \(0, inf\), got 0.0"),
+        ({"rho": -2.0}, r"rho must lie in \(0, inf\)"),
+        ({"delta": 0.0}, r"delta must lie in \(0, inf\)"),
+        ({"delta": float("nan")}, r"delta must be finite"),
+        ({"rho": float("inf")}, r"rho must be finite"),
+        ({"Phi": "wide"}, r"Phi must be a real number"),
+        ({"Phi": True}, r"Phi must be a real number"),
+    ],
+)
+def test_bad_v_robot_parameters_are_named(kwargs, match):
+    params = {"Phi": 1.0, "rho": 0.5, "delta": 0.01} | kwargs
+    with pytest.raises((ValueError, TypeError), match=match):
+        vswim.VRobot(**params)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"delta": -0.1}, r"delta must lie in \(0, inf\)"),
+        ({"radii": (1.0, 0.0, 1.0)}, r"radii must lie in \(0, inf\), got 0.0"),
+        ({"radii": (1.0, 1.0)}, r"radii must have shape \(3,\), got shape \(2,\)"),
+    ],
+)
+def test_bad_linear_robot_parameters_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        vswim.LinearRobot(**({"delta": 0.01} | kwargs))
+
+
+def test_robot_rebuilt_inside_transformations_without_checks():
+    robot = vswim.VRobot(Phi=1.0, rho=0.5, delta=0.01)
+    # vmap builds robots from batched tracers; no concrete check may run on them
+    phis = jnp.linspace(0.5, 2.5, 4)
+    radii = jax.vmap(lambda p: vswim.VRobot(p, robot.rho, robot.delta).drag_radii())(phis)
+    assert radii.shape == (4, 3)
+
+
+def test_x64_off_is_a_clear_error():
+    code = (
+        "import vswim\n"
+        "try:\n"
+        "    vswim.VRobot(Phi=1.0, rho=0.5, delta=0.01)\n"
+        "except vswim.PrecisionError as e:\n"
+        "    print('PrecisionError:', e)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"} | {"JAX_ENABLE_X64": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert "PrecisionError: vswim.VRobot needs float64 but JAX's x64 mode is off" in out.stdout, (
+        out.stdout + out.stderr
+    )
