@@ -380,6 +380,11 @@ STROKE = vswim.harmonic_stroke(1.0)
         ({"samples": 32.0}, TypeError, r"samples must be an integer"),
         ({"stroke": "harmonic"}, TypeError, r"stroke must be a FourierStroke"),
         ({"robot": (1.2, 0.3)}, TypeError, r"robot must be a VRobot or LinearRobot"),
+        (
+            {"robot": vswim.VRobot([1.0, 1.2], 0.3, 0.05)},
+            ValueError,
+            r"robot.Phi must be a single value, got shape \(2,\); .* jax.vmap",
+        ),
     ],
 )
 def test_bad_simulate_arguments_are_named(kwargs, error, match):

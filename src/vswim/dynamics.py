@@ -22,6 +22,7 @@ Period means over ``N`` uniform samples converge spectrally for a smooth stroke.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import operator
 from typing import NamedTuple
@@ -251,6 +252,13 @@ def simulate(
             f"samples must be at least 2 K + 1 = {2 * stroke.modes + 1} to resolve a stroke of "
             f"K = {stroke.modes} modes, got {samples}"
         )
+    for field in dataclasses.fields(robot):
+        name, value = field.name, getattr(robot, field.name)
+        if is_concrete(value) and jnp.ndim(value) != (1 if name == "radii" else 0):
+            raise ValueError(
+                f"robot.{name} must be a single value, got shape {jnp.shape(value)}; to simulate "
+                "a batch of robots, jax.vmap over them"
+            )
     eps = as_float64("eps", eps)
     check_range("eps", eps, low=0.0, low_open=False)
     if eps.shape != ():
