@@ -406,6 +406,13 @@ def test_overlapping_spheres_are_refused(hydro):
         vswim.simulate(robot, STROKE, eps=0.25, hydro=hydro, samples=16)
 
 
+def test_zero_amplitude_stroke_neither_swims_nor_spends():
+    res = vswim.simulate(ROBOT, STROKE, eps=0.0, samples=16)
+    assert float(res.drift) == 0.0 and float(res.power) == 0.0 and float(res.efficiency) == 0.0
+    g = jax.grad(lambda e: vswim.simulate(ROBOT, STROKE, eps=e, samples=16).efficiency)(0.0)
+    assert np.isfinite(float(g))
+
+
 def test_non_positive_arm_is_refused():
     with pytest.raises(
         vswim.StrokeInfeasibleError, match=r"arm 0 non-positive \(length -0.2\) at tau = 3.142"

@@ -32,7 +32,7 @@ __all__ = [
 
 #: ``rho`` maximising ``U(pi/2, rho) = 3 rho (4 + rho) / (2 (1 + 2 rho)^3)``: the root of
 #: ``rho^2 + 7 rho - 2 = 0``.
-RHO_MAX_DRIFT: float = (np.sqrt(57.0) - 7.0) / 2.0
+RHO_MAX_DRIFT: float = float((np.sqrt(57.0) - 7.0) / 2.0)
 
 
 def coupling(hydro: str) -> float:

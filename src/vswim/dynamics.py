@@ -177,6 +177,15 @@ def _lab_frame(b: jax.Array, w: jax.Array, tau: jax.Array):
     return heading, positions, displacement, 2.0 * np.pi * mean_rate
 
 
+def lighthill_efficiency(radii_sum: jax.Array, drift: jax.Array, power: jax.Array) -> jax.Array:
+    """``E = (sum_nu R_nu) V^2 / P``: the power to drag the robot at ``V`` over the power spent.
+
+    A stroke of zero amplitude neither swims nor spends power; its efficiency is taken as 0.
+    """
+    spends = power > 0
+    return jnp.where(spends, radii_sum * drift**2 / jnp.where(spends, power, 1.0), 0.0)
+
+
 def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, samples: int):
     shape = synthesise(robot.reference_shape(), stroke, eps, samples)
     inst = jax.vmap(lambda q, dq: instantaneous(robot, q, dq, hydro))(shape.q, shape.q_rate)
@@ -187,7 +196,7 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, s
     return SwimResult(
         drift=drift,
         power=power,
-        efficiency=jnp.sum(robot.drag_radii()) * drift**2 / power,
+        efficiency=lighthill_efficiency(jnp.sum(robot.drag_radii()), drift, power),
         tau=shape.tau,
         shape=shape.q,
         shape_rate=shape.q_rate,

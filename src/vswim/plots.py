@@ -1,0 +1,350 @@
+"""Figures of one simulated period, written as PNG files.
+
+Each function takes a :class:`vswim.SwimResult` and the robot it was computed for, draws one
+figure with matplotlib's Agg renderer on a private :class:`matplotlib.figure.Figure` (pyplot and
+its global state are never used) and writes it atomically to ``path``, returning that path.
+
+Units (DESIGN.md §1): lengths in ``L`` (mean arm length), angles in radians, time in ``1/omega``
+(so one period is ``t = 2 pi``), velocities in ``L omega``, power in
+``6 pi eta R_char L^2 omega^2``.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import secrets
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+from matplotlib.ticker import MaxNLocator
+
+from vswim.dynamics import SwimResult
+from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
+
+__all__ = [
+    "FIGURES",
+    "plot_snapshots",
+    "plot_stroke_loop",
+    "plot_time_series",
+    "write_atomic",
+    "write_figures",
+]
+
+#: File names written by :func:`write_figures`.
+FIGURES: tuple[str, ...] = ("stroke_loop.png", "time_series.png", "snapshots.png")
+
+_DPI = 120
+_PHASE_CMAP = "viridis"
+_TIME_LABEL = r"time $t$ [$1/\omega$]"
+_POWER_UNIT = r"$6\pi\eta R_{\mathrm{char}} L^2\omega^2$"
+
+
+def _shape_labels(robot: Robot) -> tuple[tuple[str, str], tuple[str, str]]:
+    """``(symbol, unit)`` of the two shape coordinates, in mathtext."""
+    if isinstance(robot, LinearRobot):
+        return (r"$l_1$", r"$L$"), (r"$l_2$", r"$L$")
+    return (r"$l$", r"$L$"), (r"$\phi$", "rad")
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def write_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically: into a new file next to it, then ``os.replace``.
+
+    Readers see either the old file or the complete new one, never a partial write; the new
+    file's permissions follow the umask, as for a plain ``open``.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        with open(tmp, "xb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
+    path = Path(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=_DPI)
+    return write_atomic(path, buffer.getvalue())
+
+
+def _shown_length(text: str) -> int:
+    """Roughly how many characters ``text`` shows once mathtext such as ``$\\rho$`` is set."""
+    return len(re.sub(r"\$\\?(\w+)\$", "x", text))
+
+
+def _title(fig: Figure, title: str, subtitle: str | None) -> None:
+    """Set the title; the subtitle is broken at its ``"; "`` separators to fit the width."""
+    if subtitle:
+        width = int(12 * fig.get_figwidth())
+        lines: list[str] = []
+        for part in subtitle.split("; "):
+            if lines and _shown_length(lines[-1]) + 2 + _shown_length(part) <= width:
+                lines[-1] += "; " + part
+            else:
+                lines.append(part)
+        title = "\n".join([title, *lines])
+    fig.suptitle(title, fontsize=11)
+
+
+def _period_ticks(ax) -> None:
+    ax.set_xlim(0.0, 2.0 * np.pi)
+    ax.set_xticks(np.pi * np.arange(5) / 2)
+    ax.set_xticklabels(["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+
+
+def _closed(x: np.ndarray) -> np.ndarray:
+    """Append the first sample so that a periodic series is drawn over the full period."""
+    return np.concatenate([x, x[:1]], axis=0)
+
+
+def plot_stroke_loop(
+    result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
+) -> Path:
+    """The loop the stroke draws in shape space, ``(l, phi)`` or ``(l1, l2)``.
+
+    Arrows show the direction of travel (increasing ``t``), a dot the shape at ``t = 0`` and a
+    cross the mean shape ``q0``. The title gives the signed area ``A = ∮ q_1 dq_2``
+    ``= 2 pi <q_1 dq_2/dt>`` (positive: counter-clockwise), which sets the drift at small
+    amplitude: in Stokes flow the displacement per period depends only on this loop.
+    """
+    q = np.asarray(result.shape)
+    rate = np.asarray(result.shape_rate)
+    q0 = np.asarray(robot.reference_shape())
+    (s1, u1), (s2, u2) = _shape_labels(robot)
+    area = 2.0 * np.pi * float(np.mean(q[:, 0] * rate[:, 1]))
+    sense = "counter-clockwise" if area > 0 else "clockwise" if area < 0 else "no area"
+
+    area_unit = f"{u1}$^2$" if u1 == u2 else rf"{u1}$\cdot${u2}"
+    fig = _new_figure(7.0, 6.2)
+    ax = fig.add_subplot()
+    loop = _closed(q)
+    ax.plot(loop[:, 0], loop[:, 1], color="tab:blue", lw=1.8, label=r"stroke $q(t)$")
+    n = q.shape[0]
+    step = max(1, n // 100)
+    for j in (np.arange(8) * n + n // 2) // 8:
+        ax.annotate(
+            "",
+            xy=q[(j + step) % n],
+            xytext=q[j],
+            arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.5, "mutation_scale": 18},
+        )
+    ax.plot(*q[0], "o", color="tab:orange", ms=7, label=r"$t = 0$")
+    mean_label = r"mean shape $(1, \Phi)$" if s2 == r"$\phi$" else r"mean shape $(1, 1)$"
+    ax.plot(*q0, "x", color="black", ms=10, mew=2, label=mean_label)
+    ax.set_xlabel(f"{s1} [{u1}]")
+    ax.set_ylabel(f"{s2} [{u2}]")
+    if u1 == u2:
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=3, fontsize=9)
+    _title(
+        fig,
+        f"Stroke loop in shape space ({sense}, arrows: direction of time)\n"
+        rf"signed area $\oint$ {s1} d{s2} = {area:.3g} {area_unit}",
+        subtitle,
+    )
+    return _save(fig, path)
+
+
+def plot_time_series(
+    result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
+) -> Path:
+    """Shape coordinates, body velocity ``U_x`` and power over one period ``t in [0, 2 pi)``.
+
+    ``U_x`` is the velocity of the body origin (sphere 0) along the body axis, in ``L omega``;
+    its period mean, dashed, is the drift ``V``. The instantaneous power
+    ``P(t) = -sum_nu F_nu . v_nu`` is in ``6 pi eta R_char L^2 omega^2``; its mean is dashed.
+    """
+    t = np.append(np.asarray(result.tau), 2.0 * np.pi)
+    q = _closed(np.asarray(result.shape))
+    ux = _closed(np.asarray(result.body_velocity)[:, 0])
+    power = _closed(np.asarray(result.instantaneous_power))
+    drift, mean_power = float(result.drift), float(result.power)
+    (s1, u1), (s2, u2) = _shape_labels(robot)
+    q0 = np.asarray(robot.reference_shape())
+
+    same_units = u1 == u2
+    rows = 3 if same_units else 4
+    fig = _new_figure(7.5, 2.0 * rows + 1.0)
+    axes = fig.subplots(rows, 1, sharex=True)
+    shape_axes = [axes[0]] if same_units else [axes[0], axes[1]]
+    colours = ("tab:blue", "tab:green")
+    for i, (sym, unit) in enumerate(((s1, u1), (s2, u2))):
+        ax = shape_axes[0] if same_units else shape_axes[i]
+        ax.plot(t, q[:, i], color=colours[i], lw=1.6, label=sym)
+        ax.axhline(q0[i], color=colours[i], ls=":", lw=1.0)
+        ax.set_ylabel(f"{sym} [{unit}]" if not same_units else f"shape [{unit}]")
+    if same_units:
+        shape_axes[0].legend(loc="upper right", fontsize=9, ncol=2)
+
+    ax_u, ax_p = axes[-2], axes[-1]
+    amplitude = float(np.max(np.abs(ux)))
+    ax_u.plot(t, ux, color="tab:purple", lw=1.6, label=r"$U_x(t)$")
+    ax_u.axhline(
+        drift,
+        color="black",
+        ls="--",
+        lw=1.2,
+        label=rf"drift $V = \langle U_x \rangle$ = {drift:.3g} $L\omega$"
+        f" ({100 * abs(drift) / amplitude:.2g}% of max $|U_x|$)",
+    )
+    ax_u.set_ylabel(r"$U_x$ [$L\omega$]")
+    ax_u.legend(loc="best", fontsize=9)
+
+    ax_p.plot(t, power, color="tab:red", lw=1.6, label=r"$P(t)$")
+    ax_p.axhline(
+        mean_power,
+        color="black",
+        ls="--",
+        lw=1.2,
+        label=rf"mean $\langle P \rangle$ = {mean_power:.3g}",
+    )
+    ax_p.set_ylabel(f"power [{_POWER_UNIT}]")
+    ax_p.legend(loc="best", fontsize=9)
+    ax_p.set_xlabel(_TIME_LABEL)
+    for ax in axes:
+        ax.margins(y=0.25)  # room for the legends above the curves
+        ax.grid(alpha=0.3)
+        _period_ticks(ax)
+    _title(fig, "One period of the stroke: shape, body velocity and power", subtitle)
+    return _save(fig, path)
+
+
+def _draw_robot(
+    ax, centres: np.ndarray, radii: np.ndarray, arms: Sequence[tuple[int, int]], colour
+):
+    for nu, mu in arms:
+        ax.plot(*np.stack([centres[nu], centres[mu]]).T, color=colour, lw=1.2)
+    for centre, a in zip(centres, radii, strict=True):
+        ax.add_patch(
+            Circle(tuple(centre), a, facecolor=(*colour[:3], 0.3), edgecolor=colour, lw=1.2)
+        )
+
+
+def _swing(x: np.ndarray, scale: float) -> float:
+    """Peak-to-peak range of ``x``, with rounding noise below ``1e-12 scale`` shown as 0."""
+    swing = float(np.ptp(x))
+    return swing if swing > 1e-12 * max(scale, 1.0) else 0.0
+
+
+def plot_snapshots(
+    result: SwimResult,
+    robot: Robot,
+    path: str | os.PathLike[str],
+    *,
+    snapshots: int = 8,
+    subtitle: str | None = None,
+) -> Path:
+    """Snapshots of the robot in the lab frame over one period, coloured by time.
+
+    Spheres are drawn with their physical radii ``a_nu = (2 delta / 3) R_nu`` (units of ``L``),
+    arms as lines, and the paths of the spheres as black lines. The left panel shows the whole
+    robot, the others zoom onto the first sphere (the apex of the V-robot) and the last one.
+    The net displacement per period, ``2 pi V``, is far smaller than the swing of the body
+    (order ``eps``); the title gives both numbers. A collinear robot would draw every snapshot
+    on one line, so each of its snapshots is shifted down (time runs downwards).
+    """
+    positions = np.asarray(result.positions)  # (N, n, 2)
+    radii = np.asarray(physical_radii(robot))
+    tau = np.asarray(result.tau)
+    n, n_spheres = positions.shape[:2]
+    apex = positions[:, 0, :]
+    net = float(np.hypot(*np.asarray(result.displacement)))
+    swing = float(np.ptp(apex[:, 0]))
+    extent = float(np.ptp(positions[..., 0]))
+    collinear = float(np.ptp(positions[..., 1])) <= 1e-9 * max(extent, 1.0)
+
+    norm = Normalize(0.0, 2.0 * np.pi)
+    cmap = mpl.colormaps[_PHASE_CMAP]
+    idx = np.linspace(0, n, snapshots, endpoint=False).astype(int)
+    zooms = (0, n_spheres - 1)
+    fig = _new_figure(13.0, 5.8)
+    axes = fig.subplots(1, 1 + len(zooms))
+    for ax, zoom in zip(axes, (None, *zooms), strict=True):
+        # Shift per snapshot (collinear robots only): a few radii in a zoom, 0.25 L otherwise.
+        spacing = 0.0 if not collinear else 0.25 if zoom is None else 3.0 * float(radii.max())
+        for rank, j in enumerate(idx):
+            shifted = positions[j] + np.array([0.0, -spacing * rank])
+            _draw_robot(ax, shifted, radii, robot.arm_pairs, cmap(norm(tau[j])))
+        drop = spacing * tau * snapshots / (2.0 * np.pi)
+        for nu in range(n_spheres):
+            ax.plot(positions[:, nu, 0], positions[:, nu, 1] - drop, color="black", lw=0.8,
+                    label="paths of the spheres" if nu == 0 else None)  # fmt: skip
+        ax.set_aspect("equal", adjustable="datalim" if zoom is None else "box")
+        ax.set_xlabel(r"lab-frame $x$ [$L$]")
+        shift_note = f", shifted by -{spacing:.2g} per snapshot" if collinear else ""
+        ax.set_ylabel(rf"lab-frame $y$ [$L$]{shift_note}")
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.grid(alpha=0.3)
+        if zoom is None:
+            ax.autoscale_view()
+            ax.set_title("whole robot", fontsize=10)
+            ax.legend(loc="upper right", fontsize=9)
+            continue
+        track = positions[:, zoom, :]
+        lo, hi = track.min(axis=0), track.max(axis=0)
+        if collinear:
+            lo[1] -= spacing * (snapshots - 1)
+        half = 0.5 * float(np.max(hi - lo)) + 2.0 * float(radii[zoom])
+        mid = 0.5 * (lo + hi)
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+        name = "apex, " if zoom == 0 and isinstance(robot, VRobot) else ""
+        sx, sy = (_swing(track[:, i], extent) for i in (0, 1))
+        ax.set_title(
+            f"zoom on sphere {zoom} ({name}radius {radii[zoom]:.2g} $L$)\n"
+            f"its swing: {sx:.2g} $L$ in $x$, {sy:.2g} $L$ in $y$",
+            fontsize=10,
+        )
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cmap),
+        ax=list(axes),
+        label=_TIME_LABEL,
+        ticks=np.pi * np.arange(5) / 2,
+        shrink=0.8,
+    ).ax.set_yticklabels(["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+    ratio = net / swing if swing > 0 else float("nan")
+    _title(
+        fig,
+        f"Robot over one period in the lab frame ({snapshots} snapshots, spheres to scale)\n"
+        rf"net displacement per period $2\pi V$ = {net:.3g} $L$, only {ratio:.2g} times the "
+        f"{swing:.3g} $L$ swing of sphere 0 in $x$: the drift is invisible at this scale",
+        subtitle,
+    )
+    return _save(fig, path)
+
+
+def write_figures(
+    result: SwimResult,
+    robot: Robot,
+    directory: str | os.PathLike[str],
+    *,
+    subtitle: str | None = None,
+) -> list[Path]:
+    """Write all figures of :data:`FIGURES` into ``directory`` (which must exist)."""
+    directory = Path(directory)
+    loop, series, snaps = (directory / name for name in FIGURES)
+    return [
+        plot_stroke_loop(result, robot, loop, subtitle=subtitle),
+        plot_time_series(result, robot, series, subtitle=subtitle),
+        plot_snapshots(result, robot, snaps, subtitle=subtitle),
+    ]

@@ -1,0 +1,179 @@
+"""The ``vswim`` command line, run in-process through ``main([...])``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import vswim
+from vswim.cli import main
+from vswim.config import load_config
+from vswim.plots import FIGURES
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = ROOT / "configs" / "default.toml"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+WRITTEN = ("result.json", "result.npz", *FIGURES)
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """``vswim evaluate configs/default.toml --out DIR`` once for the module."""
+    out = tmp_path_factory.mktemp("default") / "run"
+    status = main(["evaluate", str(DEFAULT), "--out", str(out)])
+    return status, out
+
+
+def test_evaluate_writes_json_npz_and_figures(default_run):
+    status, out = default_run
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(WRITTEN)  # no temporary files left
+    for name in FIGURES:
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    result = json.loads((out / "result.json").read_text())
+    for key in (
+        "command", "drift", "power", "efficiency", "eps", "hydro", "samples", "robot", "stroke",
+        "analytic", "versions", "config",
+    ):  # fmt: skip
+        assert key in result
+    assert result["command"] == "evaluate"
+    assert result["versions"]["vswim"] == vswim.__version__
+    assert result["robot"]["kind"] == "v"
+    assert result["config"] == load_config(DEFAULT).to_dict()
+    assert result["efficiency"] == pytest.approx(3 * result["drift"] ** 2 / result["power"])
+    analytic = result["analytic"]
+    assert analytic["relative_difference"] == pytest.approx(
+        (result["drift"] - analytic["drift"]) / analytic["drift"]
+    )
+    assert abs(analytic["relative_difference"]) < 0.02  # eps = 0.05, delta = 0.01: near asymptotic
+
+
+def test_result_json_drift_is_reproduced_by_simulate(default_run):
+    _, out = default_run
+    result = json.loads((out / "result.json").read_text())
+    r, s = result["robot"], result["stroke"]
+    robot = vswim.VRobot(Phi=r["Phi"], rho=r["rho"], delta=r["delta"])
+    stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
+    again = vswim.simulate(
+        robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]
+    )
+    assert float(again.drift) == result["drift"]
+    assert float(again.power) == result["power"]
+
+
+def test_result_npz_holds_the_time_series(default_run):
+    _, out = default_run
+    result = json.loads((out / "result.json").read_text())
+    with np.load(out / "result.npz") as npz:
+        for field in vswim.SwimResult._fields:
+            assert field in npz.files
+        n = result["samples"]
+        assert npz["tau"].shape == (n,)
+        assert npz["body_velocity"].shape == (n, 3)
+        assert npz["positions"].shape == (n, 3, 2)
+        assert float(npz["drift"]) == result["drift"]
+        assert np.mean(npz["body_velocity"][:, 0]) == pytest.approx(result["drift"], rel=1e-12)
+        np.testing.assert_array_equal(npz["stroke_cos"], result["stroke"]["cos"])
+
+
+def test_two_runs_write_identical_files(default_run, tmp_path):
+    _, first = default_run
+    assert main(["evaluate", str(DEFAULT), "--out", str(tmp_path)]) == 0
+    for name in WRITTEN:  # result.json holds no timestamp; the npz has fixed zip dates
+        assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
+
+
+def test_output_dir_and_figures_from_the_config(tmp_path, capsys):
+    out = tmp_path / "from_config"
+    config = tmp_path / "linear.toml"
+    config.write_text(
+        '[robot]\nkind = "linear"\nradii = [1.0, 1.0, 1.0]\n'
+        f"[output]\ndir = {json.dumps(str(out))}\nfigures = false\n"
+    )
+    assert main(["evaluate", str(config)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["result.json", "result.npz"]
+    result = json.loads((out / "result.json").read_text())
+    assert result["robot"]["radii"] == [1.0, 1.0, 1.0]
+    # Equal spheres, harmonic theta = pi/2: V = (7/36) eps^2 delta at leading order.
+    assert result["analytic"]["drift"] == pytest.approx(7 / 36 * 0.05**2 * 0.01, rel=1e-12)
+    assert abs(result["analytic"]["relative_difference"]) < 0.02
+    summary = capsys.readouterr().out
+    assert "drift" in summary and "relative difference" in summary
+
+
+def test_linear_robot_figures(tmp_path):
+    config = tmp_path / "linear.toml"
+    config.write_text('[robot]\nkind = "linear"\nradii = [1.0, 2.0, 1.0]\n')
+    assert main(["evaluate", str(config), "--out", str(tmp_path / "out")]) == 0
+    for name in FIGURES:
+        assert (tmp_path / "out" / name).read_bytes().startswith(PNG_SIGNATURE)
+
+
+BAD_CONFIGS = {
+    "unknown key": ("[robot]\nPhy = 1.0\n", "did you mean 'Phi'?"),
+    "wrong type": ("[model]\nsamples = 256.0\n", "[model] samples = 256.0: must be an integer"),
+    "out of range": ("[robot]\nPhi = 4.0\n", "[robot] Phi = 4.0: must lie in (0, pi)"),
+    "non-finite": ("[stroke]\neps = nan\n", "[stroke] eps = nan: must be a finite number"),
+    "invalid TOML": ("[robot\n", "invalid TOML"),
+    "overlap": ("[robot]\ndelta = 0.7\n", "spheres overlap"),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_CONFIGS))
+def test_bad_config_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, name):
+    text, expected = BAD_CONFIGS[name]
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    out = tmp_path / "out"
+    assert main(["evaluate", str(config), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith(f"vswim: error: {config}: ")
+    assert captured.err.count("\n") == 1 and expected in captured.err
+    assert "Traceback" not in captured.err
+    assert not out.exists()
+
+
+def test_unreadable_config_files_exit_2(tmp_path, capsys):
+    latin1 = tmp_path / "latin1.toml"
+    latin1.write_bytes(b"[robot]\n# degr\xe9s\n")
+    for path, expected in [(tmp_path / "absent.toml", "no such config file"), (latin1, "UTF-8")]:
+        assert main(["evaluate", str(path), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("vswim: error: ") and expected in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [[], ["evalute", "x.toml"], ["evaluate"], ["evaluate", "x.toml", "--bogus"], ["--nope"]],
+)
+def test_usage_errors_exit_2_with_one_line(argv, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("vswim: error: ") and captured.err.count("\n") == 1
+    assert "--help" in captured.err
+
+
+def test_out_that_is_a_file_exits_2(tmp_path, capsys):
+    target = tmp_path / "file"
+    target.write_text("keep me")
+    assert main(["evaluate", str(DEFAULT), "--out", str(target)]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    assert target.read_text() == "keep me"
+
+
+def test_help_and_version(capsys):
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "evaluate" in text and "configs/default.toml" in text and "exit status" in text
+    assert main(["evaluate", "--help"]) == 0
+    text = capsys.readouterr().out
+    for word in ("CONFIG", "--out", "result.json", "result.npz", *FIGURES, "L omega"):
+        assert word in text
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith(f"vswim {vswim.__version__}")
