@@ -2,7 +2,9 @@
 
 JAX rebuilds pytrees with placeholder leaves (tracers, ``None``, sentinels) during
 transformations. Registering the class with ``tree_unflatten`` bypassing ``__init__`` keeps
-validation in ``__post_init__`` for user-facing construction only.
+validation in ``__post_init__`` for user-facing construction only. Fields declared with
+``static_field()`` (strings, integers, tuples of names) are part of the tree structure, so that
+``jit`` treats them as compile-time constants.
 """
 
 from __future__ import annotations
@@ -15,20 +17,30 @@ import jax
 T = TypeVar("T")
 
 
+def static_field(**kwargs: Any) -> Any:
+    """A dataclass field that is part of the pytree's structure rather than a leaf."""
+    return dataclasses.field(metadata={"static": True}, **kwargs)
+
+
 def pytree_dataclass(cls: type[T]) -> type[T]:
-    """Freeze ``cls`` as a dataclass and register every field as a pytree leaf."""
+    """Freeze ``cls`` as a dataclass; register its fields as leaves (or static, see above)."""
     cls = dataclasses.dataclass(frozen=True, eq=False)(cls)
-    names = tuple(f.name for f in dataclasses.fields(cls))
+    fields = dataclasses.fields(cls)
+    leaves = tuple(f.name for f in fields if not f.metadata.get("static", False))
+    static = tuple(f.name for f in fields if f.metadata.get("static", False))
 
     def flatten_with_keys(obj: Any):
-        return [(jax.tree_util.GetAttrKey(n), getattr(obj, n)) for n in names], None
+        aux = tuple(getattr(obj, n) for n in static)
+        return [(jax.tree_util.GetAttrKey(n), getattr(obj, n)) for n in leaves], aux
 
     def flatten(obj: Any):
-        return [getattr(obj, n) for n in names], None
+        return [getattr(obj, n) for n in leaves], tuple(getattr(obj, n) for n in static)
 
-    def unflatten(_aux: None, children: Any) -> Any:
+    def unflatten(aux: tuple, children: Any) -> Any:
         obj = object.__new__(cls)
-        for name, value in zip(names, children, strict=True):
+        for name, value in zip(leaves, children, strict=True):
+            object.__setattr__(obj, name, value)
+        for name, value in zip(static, aux, strict=True):
             object.__setattr__(obj, name, value)
         return obj
 

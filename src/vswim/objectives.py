@@ -1,0 +1,384 @@
+"""Optimisation problems: which stroke and geometry are free, under which budget, to what end.
+
+In Stokes flow the displacement per cycle depends only on the loop the stroke draws in shape
+space, not on how fast it is run (DESIGN.md §4), so each objective needs a budget that makes it
+well posed:
+
+``objective = "drift"`` (maximise ``V``) and ``"reverse"`` (minimise ``V``)
+    * ``stroke = "phase"``: the paper's problem: the harmonic stroke ``l~ = cos(tau)``,
+      ``phi~ = cos(tau - theta)`` with fixed unit amplitudes and ``theta`` in ``(0, pi)`` free
+      (``<l~ phi~_tau> > 0``, the paper's domain eq. domain). Answer at small amplitude:
+      ``theta = pi/2``.
+    * ``stroke = "harmonic"``: also the amplitude split free, ``l~ = A cos(beta) cos(tau)``,
+      ``phi~ = A sin(beta) cos(tau - theta)`` with ``beta`` in ``(0, pi/2)`` and the L2 norm
+      ``A`` of the coefficients fixed (``budget_value``; ``sqrt(2)`` is the paper's stroke).
+    * ``stroke = "fourier"``, ``budget = "power"``: all ``4 K`` coefficients free at a fixed
+      mean power ``P = P0``. An amplitude bound alone is refused: running the loop ``k`` times
+      per period multiplies ``V`` by ``k``. ``"reverse"`` with a free Fourier stroke is the
+      forward optimum run backwards and is refused too.
+    * ``stroke = "fixed"``: the given stroke; only the geometry is free.
+``objective = "efficiency"`` (maximise Lighthill's ``E = 3 V^2 / P``)
+    ``E`` does not change when the loop is run faster or ``k`` times, and grows with the loop's
+    size, so it needs a bound on the loop: ``"phase"`` and ``"harmonic"`` as above, or
+    ``"fourier"`` with ``budget = "amplitude"`` (L2 norm of the coefficients ``= A``) or
+    ``budget = "power"`` (then the same problem as maximal drift at fixed power).
+
+The geometry ``Phi`` and ``rho`` of a V-robot may be optimised too (``geometry``), within boxes
+``Phi_bounds`` and ``rho_bounds``. Every bound is a smooth reparameterisation of unconstrained
+parameters (a logistic map; ``rho`` on a log scale), so any first- or second-order optimiser
+applies; the power budget is met exactly by rescaling the stroke (Newton's method on the scale,
+differentiated implicitly).
+
+Objectives are scaled to order one for the optimiser: ``V / (eps^2 delta)`` and
+``E / (eps^2 delta^2)``, the paper's natural units.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from vswim._checks import as_float64, require_x64
+from vswim._pytree import pytree_dataclass, static_field
+from vswim.dynamics import SwimResult, simulate
+from vswim.geometry import LinearRobot, VRobot
+from vswim.hydrodynamics import check_model
+from vswim.stroke import FourierStroke, harmonic_stroke
+
+__all__ = [
+    "BUDGETS",
+    "GEOMETRY",
+    "OBJECTIVES",
+    "STROKES",
+    "Evaluation",
+    "Problem",
+    "coefficient_norm",
+    "decode",
+    "evaluate",
+    "initial_parameters",
+    "loss",
+    "random_parameters",
+]
+
+OBJECTIVES: tuple[str, ...] = ("drift", "reverse", "efficiency")
+STROKES: tuple[str, ...] = ("fixed", "phase", "harmonic", "fourier")
+BUDGETS: tuple[str, ...] = ("amplitude", "power")
+GEOMETRY: tuple[str, ...] = ("Phi", "rho")
+
+#: Newton steps on log(scale) that meet the power budget (quadratic convergence from the exact
+#: small-amplitude guess P ~ scale^2).
+_POWER_NEWTON_STEPS = 3
+
+
+@pytree_dataclass
+class Problem:
+    """A well-posed stroke (and geometry) optimisation problem.
+
+    Attributes:
+        robot: the robot; its ``Phi`` and ``rho`` are used where they are not optimised.
+        eps: stroke amplitude ``eps``.
+        fixed_stroke: the stroke for ``stroke = "fixed"``, and the reference whose L2 norm
+            or power sets the default budget.
+        budget_value: the L2 norm ``A`` of the coefficients (``"harmonic"``, or ``"fourier"``
+            with ``budget = "amplitude"``) or the mean power ``P0`` (``budget = "power"``).
+        Phi_bounds, rho_bounds: boxes for the optimised geometry, each shape ``(2,)``.
+        objective: one of :data:`OBJECTIVES`.
+        stroke: one of :data:`STROKES`.
+        budget: one of :data:`BUDGETS` (``"fourier"`` only; ``None`` otherwise).
+        geometry: the optimised geometry parameters, a tuple from :data:`GEOMETRY`.
+        modes: number ``K`` of Fourier modes of a ``"fourier"`` stroke.
+        hydro: hydrodynamic model; samples: phases per period.
+    """
+
+    robot: VRobot | LinearRobot
+    eps: jax.Array
+    fixed_stroke: FourierStroke
+    budget_value: jax.Array
+    Phi_bounds: jax.Array
+    rho_bounds: jax.Array
+    objective: str = static_field(default="drift")
+    stroke: str = static_field(default="phase")
+    budget: str | None = static_field(default=None)
+    geometry: tuple[str, ...] = static_field(default=())
+    modes: int = static_field(default=1)
+    hydro: str = static_field(default="paper")
+    samples: int = static_field(default=64)
+
+    def __post_init__(self) -> None:
+        require_x64("vswim.objectives.Problem")
+        _choice("objective", self.objective, OBJECTIVES)
+        _choice("stroke", self.stroke, STROKES)
+        check_model(self.hydro)
+        object.__setattr__(self, "geometry", tuple(self.geometry))
+        for name in self.geometry:
+            _choice("geometry entry", name, GEOMETRY)
+        if len(set(self.geometry)) != len(self.geometry):
+            raise ValueError(f"geometry lists a parameter twice: {self.geometry}")
+        if self.geometry and not isinstance(self.robot, VRobot):
+            raise ValueError("geometry can be optimised for the V-robot only (Phi, rho)")
+        if self.stroke == "fixed" and not self.geometry:
+            raise ValueError('stroke = "fixed" with no geometry to optimise leaves nothing free')
+        if self.stroke == "fourier":
+            _choice("budget", self.budget, BUDGETS)
+            if self.objective != "efficiency" and self.budget == "amplitude":
+                raise ValueError(
+                    f'objective = "{self.objective}" with a free Fourier stroke under an amplitude '
+                    "budget is ill posed (running the loop k times per period multiplies the drift "
+                    'by k): use budget = "power"'
+                )
+            if self.objective == "reverse":
+                raise ValueError(
+                    'objective = "reverse" with a free Fourier stroke is the forward optimum run '
+                    'backwards: use stroke = "phase", "harmonic" or "fixed" to find geometries '
+                    "that swim backwards with <l~ phi~_tau> > 0"
+                )
+        elif self.budget is not None:
+            raise ValueError(f'budget applies only to stroke = "fourier", not "{self.stroke}"')
+        if not isinstance(self.modes, int) or self.modes < 1:
+            raise ValueError(f"modes must be an integer >= 1, got {self.modes!r}")
+        object.__setattr__(self, "eps", as_float64("eps", self.eps))
+        object.__setattr__(self, "budget_value", as_float64("budget_value", self.budget_value))
+        for name in ("Phi_bounds", "rho_bounds"):
+            bounds = as_float64(name, getattr(self, name))
+            lo, hi = np.asarray(bounds)
+            if bounds.shape != (2,) or not lo < hi:
+                raise ValueError(f"{name} must be [low, high] with low < high, got {bounds}")
+            object.__setattr__(self, name, bounds)
+        phi_lo, phi_hi = np.asarray(self.Phi_bounds)
+        if "Phi" in self.geometry and not (phi_lo > 0.0 and phi_hi < math.pi):
+            raise ValueError(f"Phi_bounds must lie within (0, pi), got [{phi_lo}, {phi_hi}]")
+        if "rho" in self.geometry and not np.asarray(self.rho_bounds)[0] > 0.0:
+            raise ValueError(f"rho_bounds must be positive, got {np.asarray(self.rho_bounds)}")
+        if float(self.budget_value) <= 0.0 and self.stroke in ("harmonic", "fourier"):
+            raise ValueError(f"budget_value must be > 0, got {float(self.budget_value)}")
+
+    @property
+    def scale(self) -> jax.Array:
+        """The natural unit of the objective: ``eps^2 delta`` (drift) or ``eps^2 delta^2``."""
+        unit = self.eps**2 * self.robot.delta
+        return unit * self.robot.delta if self.objective == "efficiency" else unit
+
+
+def _choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+
+
+def coefficient_norm(stroke: FourierStroke) -> jax.Array:
+    """L2 norm ``A = sqrt(sum C^2 + S^2)`` of all coefficients (``sqrt(2)``: the paper's stroke).
+
+    ``A^2 / 2 = <l~^2 + phi~^2>``, the mean square excursion in shape space per ``eps^2``.
+    """
+    return jnp.sqrt(jnp.sum(stroke.cos**2) + jnp.sum(stroke.sin**2))
+
+
+def _between(u: jax.Array, bounds: jax.Array) -> jax.Array:
+    return bounds[0] + (bounds[1] - bounds[0]) * jax.nn.sigmoid(u)
+
+
+def _logit_between(x: jax.Array, bounds: jax.Array) -> jax.Array:
+    t = (x - bounds[0]) / (bounds[1] - bounds[0])
+    return jnp.log(t) - jnp.log1p(-t)
+
+
+def _robot(problem: Problem, params: dict[str, jax.Array]) -> VRobot | LinearRobot:
+    robot = problem.robot
+    if not problem.geometry:
+        return robot
+    Phi = _between(params["Phi"], problem.Phi_bounds) if "Phi" in params else robot.Phi
+    rho = robot.rho
+    if "rho" in params:
+        rho = jnp.exp(_between(params["rho"], jnp.log(problem.rho_bounds)))
+    return VRobot(Phi=Phi, rho=rho, delta=robot.delta)
+
+
+def _harmonic(theta: jax.Array, a_first: jax.Array, a_second: jax.Array) -> FourierStroke:
+    """``q~_1 = a_first cos(tau)``, ``q~_2 = a_second cos(tau - theta)``."""
+    zero = jnp.zeros_like(theta)
+    cos = jnp.stack([a_first, a_second * jnp.cos(theta)])[:, None]
+    sin = jnp.stack([zero, a_second * jnp.sin(theta)])[:, None]
+    return FourierStroke(cos=cos, sin=sin)
+
+
+def _unit_fourier(z: jax.Array, modes: int) -> FourierStroke:
+    z = z / jnp.sqrt(jnp.sum(z**2))
+    return FourierStroke(cos=z[: 2 * modes].reshape(2, modes), sin=z[2 * modes :].reshape(2, modes))
+
+
+def _scaled(stroke: FourierStroke, s: jax.Array) -> FourierStroke:
+    return FourierStroke(cos=s * stroke.cos, sin=s * stroke.sin)
+
+
+def _power_scale(problem: Problem, robot, unit: FourierStroke) -> jax.Array:
+    """Scale ``s`` with ``P(s * unit) = P0``: Newton on ``log s``, then one implicit step.
+
+    The Newton iterates are constants for differentiation; the last step, taken with the frozen
+    slope ``d log P / d log s``, carries the implicit-function derivative
+    ``ds/dp = -s (d log P / dp) / (d log P / d log s)`` for every other input ``p``.
+    """
+
+    def log_power(robot, unit, eps, log_s):
+        stroke = _scaled(unit, jnp.exp(log_s))
+        res = simulate(robot, stroke, eps=eps, hydro=problem.hydro, samples=problem.samples)
+        return jnp.log(res.power)
+
+    target = jnp.log(problem.budget_value)
+    frozen = jax.lax.stop_gradient((robot, unit, problem.eps))
+
+    def frozen_log_power(log_s):
+        return log_power(*frozen, log_s)
+
+    log_s = 0.5 * (target - frozen_log_power(jnp.zeros(())))  # exact if P ~ s^2
+    slope = jnp.asarray(2.0)
+    for _ in range(_POWER_NEWTON_STEPS):
+        value, slope = jax.jvp(frozen_log_power, (log_s,), (jnp.ones(()),))
+        log_s = log_s - (value - target) / slope
+    log_s = jax.lax.stop_gradient(log_s)
+    slope = jax.lax.stop_gradient(slope)
+    return jnp.exp(log_s - (log_power(robot, unit, problem.eps, log_s) - target) / slope)
+
+
+def decode(
+    problem: Problem, params: dict[str, jax.Array]
+) -> tuple[VRobot | LinearRobot, FourierStroke]:
+    """The robot and stroke that unconstrained ``params`` stand for.
+
+    ``params`` holds (as applicable): ``"theta"`` with ``theta = pi * sigmoid(theta)``,
+    ``"split"`` with ``beta = (pi/2) * sigmoid(split)``, ``"coefficients"`` (``4 K`` numbers,
+    normalised and scaled to the budget), ``"Phi"`` and ``"rho"`` mapped into their boxes.
+    """
+    robot = _robot(problem, params)
+    if problem.stroke == "fixed":
+        return robot, problem.fixed_stroke
+    if problem.stroke == "phase":
+        theta = jnp.pi * jax.nn.sigmoid(params["theta"])
+        return robot, harmonic_stroke(theta)
+    if problem.stroke == "harmonic":
+        theta = jnp.pi * jax.nn.sigmoid(params["theta"])
+        beta = 0.5 * jnp.pi * jax.nn.sigmoid(params["split"])
+        a = problem.budget_value
+        return robot, _harmonic(theta, a * jnp.cos(beta), a * jnp.sin(beta))
+    unit = _unit_fourier(params["coefficients"], problem.modes)
+    if problem.budget == "amplitude":
+        return robot, _scaled(unit, problem.budget_value)
+    return robot, _scaled(unit, _power_scale(problem, robot, unit))
+
+
+class Evaluation(NamedTuple):
+    """An objective evaluated at one point.
+
+    Attributes:
+        loss: the scaled quantity minimised (``-V``, ``V`` or ``-E`` over :attr:`Problem.scale`).
+        value: the objective itself, unscaled (``V`` in ``L omega`` or ``E``).
+        drift, power, efficiency: of the decoded robot and stroke.
+        clearance: the smallest gap between sphere surfaces over the period (> 0 if feasible).
+        min_arm: the smallest arm length over the period (> 0 if feasible).
+    """
+
+    loss: jax.Array
+    value: jax.Array
+    drift: jax.Array
+    power: jax.Array
+    efficiency: jax.Array
+    clearance: jax.Array
+    min_arm: jax.Array
+
+
+def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
+    """Decode ``params``, simulate, and return the objective with its ingredients."""
+    robot, stroke = decode(problem, params)
+    res: SwimResult = simulate(
+        robot, stroke, eps=problem.eps, hydro=problem.hydro, samples=problem.samples
+    )
+    value = {"drift": res.drift, "reverse": res.drift, "efficiency": res.efficiency}[
+        problem.objective
+    ]
+    sign = 1.0 if problem.objective == "reverse" else -1.0
+    return Evaluation(
+        loss=sign * value / problem.scale,
+        value=value,
+        drift=res.drift,
+        power=res.power,
+        efficiency=res.efficiency,
+        clearance=jnp.min(res.clearance),
+        min_arm=jnp.min(jax.vmap(robot.arm_lengths)(res.shape)),
+    )
+
+
+def loss(problem: Problem, params: dict[str, jax.Array]) -> jax.Array:
+    """The scaled objective to minimise (see :class:`Evaluation`)."""
+    return evaluate(problem, params).loss
+
+
+def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax.Array]:
+    """Unconstrained parameters reproducing ``stroke`` (as far as the family allows) and the
+    problem's robot.
+
+    ``"phase"`` and ``"harmonic"`` take the phase lag of mode 1 (clipped into ``(0, pi)``) and,
+    for ``"harmonic"``, its amplitude split; ``"fourier"`` takes the coefficients as they are
+    (the budget rescales them).
+    """
+    params: dict[str, jax.Array] = {}
+    c, s = np.asarray(stroke.cos, dtype=float), np.asarray(stroke.sin, dtype=float)
+    if problem.stroke in ("phase", "harmonic"):
+        lag = np.angle(c[0, 0] - 1j * s[0, 0]) - np.angle(c[1, 0] - 1j * s[1, 0])
+        theta = float(np.clip(np.mod(lag, 2 * np.pi), 1e-3, np.pi - 1e-3))
+        params["theta"] = jnp.asarray(np.log(theta / (np.pi - theta)))
+        if problem.stroke == "harmonic":
+            a1, a2 = np.hypot(c[0, 0], s[0, 0]), np.hypot(c[1, 0], s[1, 0])
+            beta = float(np.clip(np.arctan2(a2, a1), 1e-3, np.pi / 2 - 1e-3))
+            params["split"] = jnp.asarray(np.log(beta / (np.pi / 2 - beta)))
+    elif problem.stroke == "fourier":
+        cos = np.zeros((2, problem.modes))
+        sin = np.zeros((2, problem.modes))
+        k = min(problem.modes, c.shape[1])
+        cos[:, :k], sin[:, :k] = c[:, :k], s[:, :k]
+        z = np.concatenate([cos.ravel(), sin.ravel()])
+        if not np.any(z):
+            raise ValueError("the initial stroke has all coefficients zero: it has no direction")
+        params["coefficients"] = jnp.asarray(z)
+    robot = problem.robot
+    for name, bounds in (("Phi", problem.Phi_bounds), ("rho", problem.rho_bounds)):
+        if name in problem.geometry:
+            value = float(getattr(robot, name))
+            lo, hi = (float(b) for b in bounds)
+            if not lo < value < hi:
+                raise ValueError(
+                    f"the robot's {name} = {value} lies outside {name}_bounds [{lo}, {hi}]"
+                )
+            if name == "rho":
+                value, bounds = np.log(value), jnp.log(bounds)
+            params[name] = _logit_between(jnp.asarray(value), bounds)
+    return params
+
+
+def random_parameters(problem: Problem, key: jax.Array, starts: int) -> dict[str, jax.Array]:
+    """``starts`` random starting points (leading axis), spread over the whole feasible box:
+
+    ``theta`` and ``beta`` uniform in their ranges, Fourier coefficients standard normal,
+    ``Phi`` uniform and ``rho`` log-uniform in their boxes.
+    """
+    keys = dict(
+        zip(("theta", "split", "coefficients", "Phi", "rho"), jax.random.split(key, 5), strict=True)
+    )
+    params: dict[str, jax.Array] = {}
+
+    def uniform_logit(name):
+        t = jax.random.uniform(keys[name], (starts,), minval=0.02, maxval=0.98)
+        return jnp.log(t) - jnp.log1p(-t)
+
+    if problem.stroke in ("phase", "harmonic"):
+        params["theta"] = uniform_logit("theta")
+    if problem.stroke == "harmonic":
+        params["split"] = uniform_logit("split")
+    if problem.stroke == "fourier":
+        params["coefficients"] = jax.random.normal(
+            keys["coefficients"], (starts, 4 * problem.modes)
+        )
+    for name in problem.geometry:
+        params[name] = uniform_logit(name)
+    return params

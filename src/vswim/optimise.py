@@ -1,0 +1,222 @@
+"""Gradient-based optimisation of a :class:`~vswim.objectives.Problem` from many starts at once.
+
+One jitted step, vmapped over the starts, advances every start by one optax update (Adam, or
+L-BFGS with a zoom line search); the Python loop around it only records the history and decides
+convergence, so nothing recompiles inside the loop. A start stops when the gradient norm of the
+scaled loss falls below ``gtol``, or when the loss has changed by less than ``rtol`` (relative)
+over each of the last ``patience`` steps. A start whose loss or gradient is not finite, or whose
+iterate makes spheres overlap or an arm non-positive, is frozen at its last good iterate and
+reported as failed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from vswim.objectives import Evaluation, Problem, evaluate
+
+__all__ = ["OPTIMISERS", "OptimisationResult", "Optimiser", "StepReport", "optimise"]
+
+OPTIMISERS: tuple[str, ...] = ("lbfgs", "adam")
+
+
+@dataclasses.dataclass(frozen=True)
+class Optimiser:
+    """Optimiser settings.
+
+    Attributes:
+        name: ``"lbfgs"`` (optax L-BFGS, zoom line search) or ``"adam"``.
+        learning_rate: Adam's step size (L-BFGS chooses its own by line search).
+        steps: the most updates per start.
+        gtol: stop a start when ``|grad loss| <= gtol`` (loss scaled to order one).
+        rtol: stop a start when ``|loss_k - loss_{k-1}| <= rtol * |loss_k|`` for ``patience``
+            consecutive steps.
+        patience: see ``rtol``.
+        memory: L-BFGS history size.
+    """
+
+    name: str = "lbfgs"
+    learning_rate: float = 0.05
+    steps: int = 200
+    gtol: float = 1e-9
+    rtol: float = 1e-13
+    patience: int = 5
+    memory: int = 10
+
+    def __post_init__(self) -> None:
+        if self.name not in OPTIMISERS:
+            raise ValueError(f"optimiser name must be one of {OPTIMISERS}, got {self.name!r}")
+        for field in ("learning_rate", "gtol", "rtol"):
+            if not getattr(self, field) > 0:
+                raise ValueError(f"optimiser {field} must be > 0, got {getattr(self, field)!r}")
+        for field in ("steps", "patience", "memory"):
+            if not (isinstance(getattr(self, field), int) and getattr(self, field) >= 1):
+                raise ValueError(f"optimiser {field} must be an integer >= 1")
+
+    def transformation(self) -> optax.GradientTransformationExtraArgs:
+        """The optax transformation these settings describe."""
+        if self.name == "adam":
+            return optax.adam(self.learning_rate)
+        return optax.lbfgs(memory_size=self.memory)
+
+
+class StepReport(NamedTuple):
+    """What the loop knows after a step (passed to the ``progress`` callback)."""
+
+    step: int
+    loss: np.ndarray
+    grad_norm: np.ndarray
+    active: np.ndarray
+    best: float
+
+
+class OptimisationResult(NamedTuple):
+    """Outcome of :func:`optimise` over ``B`` starts.
+
+    Attributes:
+        params: final (last good) unconstrained parameters of every start, leading axis ``B``.
+        evaluation: the :class:`~vswim.objectives.Evaluation` of every start's final parameters.
+        best: index of the start with the lowest final loss among those that did not fail.
+        loss_history, grad_norm_history: shape ``(steps_taken + 1, B)``; row ``k`` is the loss
+            (scaled) and gradient norm at iterate ``k``; frozen starts repeat their last row.
+        converged: which starts met ``gtol`` or ``rtol``.
+        failed: which starts were frozen on a non-finite or infeasible iterate.
+        steps_taken: updates performed (the longest-running start).
+    """
+
+    params: dict[str, jax.Array]
+    evaluation: Evaluation
+    best: int
+    loss_history: np.ndarray
+    grad_norm_history: np.ndarray
+    converged: np.ndarray
+    failed: np.ndarray
+    steps_taken: int
+
+    @property
+    def best_params(self) -> dict[str, jax.Array]:
+        """The unconstrained parameters of the best start."""
+        return jax.tree_util.tree_map(lambda x: x[self.best], self.params)
+
+
+def _tree_where(mask: jax.Array, new: Any, old: Any) -> Any:
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(mask, a, b), new, old)
+
+
+def _build(problem: Problem, optimiser: Optimiser):
+    opt = optimiser.transformation()
+
+    def loss_fn(params):
+        return evaluate(problem, params).loss
+
+    def scaled(params):
+        ev = evaluate(problem, params)
+        return ev.loss, ev
+
+    def measure(params):
+        (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
+        gnorm = optax.tree.norm(grad)
+        ok = jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
+        return value, grad, gnorm, ok
+
+    def step(params, state, value, grad, active):
+        if optimiser.name == "lbfgs":
+            updates, new_state = opt.update(
+                grad, state, params, value=value, grad=grad, value_fn=loss_fn
+            )
+        else:
+            updates, new_state = opt.update(grad, state, params)
+        new_params = optax.apply_updates(params, updates)
+        new_value, new_grad, new_gnorm, new_ok = measure(new_params)
+        move = active & new_ok
+        return (
+            _tree_where(move, new_params, params),
+            _tree_where(move, new_state, state),
+            jnp.where(move, new_value, value),
+            _tree_where(move, new_grad, grad),
+            jnp.where(move, new_gnorm, optax.tree.norm(grad)),
+            move,
+        )
+
+    def start(params):
+        value, grad, gnorm, ok = measure(params)
+        return opt.init(params), value, grad, gnorm, ok
+
+    return (
+        jax.jit(jax.vmap(start)),
+        jax.jit(jax.vmap(step)),
+        jax.jit(jax.vmap(lambda p: evaluate(problem, p))),
+    )
+
+
+def optimise(
+    problem: Problem,
+    params: dict[str, jax.Array],
+    optimiser: Optimiser = Optimiser(),
+    *,
+    progress: Callable[[StepReport], None] | None = None,
+) -> OptimisationResult:
+    """Minimise the scaled loss of ``problem`` from every start in ``params`` (leading axis).
+
+    Args:
+        problem: the :class:`~vswim.objectives.Problem`.
+        params: unconstrained starting parameters, each leaf with leading axis ``B`` (see
+            :func:`~vswim.objectives.initial_parameters`, ``random_parameters``).
+        optimiser: the :class:`Optimiser` settings.
+        progress: called after every step with a :class:`StepReport` (for a progress bar).
+
+    Raises:
+        FloatingPointError: no start has a finite, feasible starting point.
+    """
+    init, step, evaluate_all = _build(problem, optimiser)
+    state, value, grad, gnorm, ok = init(params)
+    ok = np.asarray(ok)
+    if not ok.any():
+        raise FloatingPointError(
+            "no starting point has a finite objective and gradient with the spheres apart and "
+            "arms positive; check eps, delta and the geometry bounds"
+        )
+    losses, gnorms = [np.asarray(value)], [np.asarray(gnorm)]
+    failed = ~ok
+    converged = np.asarray(gnorm) <= optimiser.gtol
+    quiet = np.zeros(ok.shape, dtype=int)
+    steps_taken = 0
+    for k in range(1, optimiser.steps + 1):
+        active = ~(failed | converged)
+        if not active.any():
+            break
+        params, state, value, grad, gnorm, moved = step(
+            params, state, value, grad, jnp.asarray(active)
+        )
+        loss_k, gnorm_k, moved = np.asarray(value), np.asarray(gnorm), np.asarray(moved)
+        failed |= active & ~moved
+        change = np.abs(loss_k - losses[-1]) <= optimiser.rtol * np.abs(loss_k)
+        quiet = np.where(active & change, quiet + 1, 0)
+        converged |= active & moved & ((gnorm_k <= optimiser.gtol) | (quiet >= optimiser.patience))
+        losses.append(loss_k)
+        gnorms.append(gnorm_k)
+        steps_taken = k
+        if progress is not None:
+            good = ~failed
+            progress(
+                StepReport(k, loss_k, gnorm_k, ~(failed | converged), float(loss_k[good].min()))
+            )
+    evaluation = evaluate_all(params)
+    final = np.where(failed, np.inf, np.asarray(evaluation.loss))
+    return OptimisationResult(
+        params=params,
+        evaluation=evaluation,
+        best=int(np.argmin(final)),
+        loss_history=np.stack(losses),
+        grad_norm_history=np.stack(gnorms),
+        converged=converged,
+        failed=failed,
+        steps_taken=steps_taken,
+    )
