@@ -17,14 +17,18 @@ from vswim.hydrodynamics import check_model
 from vswim.stroke import FourierStroke
 
 __all__ = [
+    "PAPER_AMPLITUDE",
     "RHO_MAX_DRIFT",
     "U",
+    "best_phase_efficiency",
+    "best_split_efficiency",
     "coupling",
     "drift",
     "harmonic_drift",
     "harmonic_efficiency",
     "harmonic_power",
     "linear_drift",
+    "max_drift_at_power",
     "power",
     "printed_efficiency",
     "shape_correlation",
@@ -33,6 +37,9 @@ __all__ = [
 #: ``rho`` maximising ``U(pi/2, rho) = 3 rho (4 + rho) / (2 (1 + 2 rho)^3)``: the root of
 #: ``rho^2 + 7 rho - 2 = 0``.
 RHO_MAX_DRIFT: float = float((np.sqrt(57.0) - 7.0) / 2.0)
+
+#: L2 norm ``sqrt(sum C^2 + S^2)`` of the coefficients of the paper's harmonic stroke.
+PAPER_AMPLITUDE: float = float(np.sqrt(2.0))
 
 
 def coupling(hydro: str) -> float:
@@ -133,3 +140,91 @@ def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen")
     r = 3.0 * r / jnp.sum(r)
     kappa = 3.5 * r[0] * r[1] * r[2] / jnp.sum(r) ** 2
     return 2.0 * coupling(hydro) * kappa * eps**2 * delta * shape_correlation(stroke)
+
+
+# --- small-amplitude optima ----------------------------------------------------------------------
+
+
+def best_phase_efficiency(
+    Phi, rho, delta, eps, hydro: str = "paper"
+) -> tuple[jax.Array, jax.Array]:
+    """The phase ``theta`` maximising the harmonic-stroke efficiency, and that efficiency.
+
+    ``E ~ sin^2(theta) / W(theta)`` with ``W = a + s cos(theta)``, ``a = 1 + rho``,
+    ``s = rho sin(2 Phi)``; ``dE/dtheta = 0`` gives ``s cos^2 + 2 a cos + s = 0``, so
+    ``cos(theta) = (sqrt(a^2 - s^2) - a) / s`` (``theta = pi/2`` at ``Phi = pi/2``). Not ``pi/2``
+    in general: the power's cross term ``l~_tau phi~_tau sin(2 Phi)`` rewards a phase shift.
+    """
+    a = 1.0 + rho
+    s = rho * jnp.sin(2.0 * Phi)
+    safe = jnp.where(jnp.abs(s) > 1e-300, s, 1.0)
+    # (sqrt(a^2 - s^2) - a) / s, written without cancellation: -s / (sqrt(a^2 - s^2) + a)
+    cos_theta = jnp.where(jnp.abs(s) > 1e-300, -safe / (jnp.sqrt(a**2 - safe**2) + a), 0.0)
+    theta = jnp.arccos(cos_theta)
+    return theta, harmonic_efficiency(Phi, rho, delta, eps, theta, hydro)
+
+
+def _split_stroke(theta, beta, amplitude) -> FourierStroke:
+    """``l~ = A cos(beta) cos(tau)``, ``phi~ = A sin(beta) cos(tau - theta)``."""
+    a1, a2 = amplitude * jnp.cos(beta), amplitude * jnp.sin(beta)
+    cos = jnp.stack([a1, a2 * jnp.cos(theta)])[:, None]
+    sin = jnp.stack([jnp.zeros_like(a1), a2 * jnp.sin(theta)])[:, None]
+    return FourierStroke(cos=cos, sin=sin)
+
+
+def best_split_efficiency(
+    Phi, rho, delta, eps, amplitude=PAPER_AMPLITUDE, hydro: str = "paper"
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Largest efficiency over all strokes whose coefficients have L2 norm ``amplitude``.
+
+    Up to a time shift every one-mode stroke is ``l~ = A cos(beta) cos(tau)``,
+    ``phi~ = A sin(beta) cos(tau - theta)``; and no mixture of modes does better at fixed
+    ``A`` (``E ~ (sum_k k c_k)^2 / sum_k k^2 q_k`` with each mode's correlation ``c_k`` and power
+    ``q_k`` quadratic: Cauchy-Schwarz). So this is the small-amplitude optimum of a free Fourier
+    stroke under an amplitude budget; ``beta = pi/4`` is the paper's equal split. Computed from
+    eqs. V and P4 by a grid search refined with Newton's method. Returns
+    ``(theta, beta, efficiency)``.
+    """
+
+    def efficiency(x):
+        stroke = _split_stroke(x[0], x[1], amplitude)
+        v = drift(Phi, rho, delta, eps, stroke, hydro)
+        return 3.0 * v**2 / power(Phi, rho, eps, stroke)
+
+    grid = jnp.stack(
+        jnp.meshgrid(
+            jnp.linspace(0.01, np.pi - 0.01, 157), jnp.linspace(0.01, np.pi / 2 - 0.01, 79)
+        ),
+        axis=-1,
+    ).reshape(-1, 2)
+    x = grid[jnp.argmax(jax.vmap(efficiency)(grid))]
+    grad, hess = jax.grad(efficiency), jax.hessian(efficiency)
+    for _ in range(30):
+        x = x - jnp.linalg.solve(hess(x), grad(x))
+    return x[0], x[1], efficiency(x)
+
+
+def max_drift_at_power(Phi, rho, delta, power_budget, hydro: str = "paper") -> jax.Array:
+    """Largest V-robot drift over all strokes of mean power ``P0``, at small amplitude.
+
+    With ``V = 2 eps^2 delta U <l~ phi~_tau>`` bilinear and ``P = eps^2 x^T Q x`` quadratic in
+    the coefficients ``x`` (eq. P4), mode 1 is best (mode ``k`` has ``V / P`` smaller by ``k``)
+    and ``max V = 2 delta |U| P0 lambda_max``, ``lambda_max`` the largest generalised eigenvalue
+    of the correlation form ``J`` against ``Q`` for ``x = (C_l, S_l, C_phi, S_phi)``. Independent
+    of ``eps``; times ``coupling(hydro)``.
+    """
+    k = 6.0 * rho / (1.0 + 2.0 * rho) ** 2
+    alpha = 1.0 + 2.0 * rho * jnp.sin(Phi) ** 2
+    beta = 1.0 + 2.0 * rho * jnp.cos(Phi) ** 2
+    gamma = rho * jnp.sin(2.0 * Phi)
+    zero = jnp.zeros_like(alpha)
+    q = 0.5 * k * jnp.array(
+        [[alpha, zero, gamma, zero], [zero, alpha, zero, gamma],
+         [gamma, zero, beta, zero], [zero, gamma, zero, beta]]
+    )  # fmt: skip
+    j = 0.25 * jnp.array([[0.0, 0, 0, 1], [0, 0, -1, 0], [0, -1, 0, 0], [1, 0, 0, 0]])
+    chol = jnp.linalg.cholesky(q)
+    m = jax.scipy.linalg.solve_triangular(chol, j, lower=True)
+    m = jax.scipy.linalg.solve_triangular(chol, m.T, lower=True)
+    lam = jnp.max(jnp.linalg.eigvalsh(0.5 * (m + m.T)))
+    return coupling(hydro) * 2.0 * delta * jnp.abs(U(Phi, rho)) * power_budget * lam

@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from vswim import analytic
 from vswim._checks import as_float64, require_x64
 from vswim._pytree import pytree_dataclass, static_field
 from vswim.dynamics import SwimResult, simulate
@@ -56,6 +57,7 @@ __all__ = [
     "STROKES",
     "Evaluation",
     "Problem",
+    "asymptotic_reference",
     "coefficient_norm",
     "decode",
     "evaluate",
@@ -382,3 +384,55 @@ def random_parameters(problem: Problem, key: jax.Array, starts: int) -> dict[str
     for name in problem.geometry:
         params[name] = uniform_logit(name)
     return params
+
+
+def asymptotic_reference(problem: Problem, robot: VRobot | LinearRobot) -> dict | None:
+    """The small-amplitude optimum of ``problem`` at ``robot``'s geometry, where one is known.
+
+    Returns ``None`` or a dict with ``"value"`` (the objective, unscaled, comparable with
+    :attr:`Evaluation.value`), ``"formula"`` and, where the optimal stroke is known, ``"theta"``
+    (phase lag of mode 1) and ``"beta"`` (amplitude split). Leading order in ``eps`` and
+    ``delta``, from :mod:`vswim.analytic`; the geometry is taken as given (for co-design, pass
+    the optimised robot: the reference is then the best stroke at that geometry).
+    """
+    eps, hydro, kind = float(problem.eps), problem.hydro, problem.objective
+    delta = float(robot.delta)
+    if isinstance(robot, LinearRobot):
+        if problem.stroke == "phase" and kind == "drift":
+            value = analytic.linear_drift(
+                robot.radii, delta, eps, harmonic_stroke(np.pi / 2), hydro
+            )
+            formula = "V = (7/4) R1 R2 R3 / (sum R)^2 eps^2 delta at theta = pi/2"
+            return _reference(value, formula, theta=np.pi / 2)
+        return None
+    Phi, rho = float(robot.Phi), float(robot.rho)
+    amplitude = float(problem.budget_value)
+    free_split = problem.stroke == "harmonic" or (
+        problem.stroke == "fourier" and problem.budget == "amplitude"
+    )
+    if problem.stroke == "phase" and kind in ("drift", "reverse"):
+        value = analytic.harmonic_drift(Phi, rho, delta, eps, np.pi / 2, hydro)
+        formula = "V = eps^2 delta U(Phi, rho) at theta = pi/2 (paper eq. VV)"
+        return _reference(value, formula, theta=np.pi / 2)
+    if problem.stroke == "phase":
+        theta, value = analytic.best_phase_efficiency(Phi, rho, delta, eps, hydro)
+        formula = "E = eps^2 delta^2 sin^2(theta) U^2 (1 + 2 rho)^2 / (2 rho W) at the best theta"
+        return _reference(value, formula, theta=theta)
+    if problem.stroke == "harmonic" and kind in ("drift", "reverse"):
+        value = analytic.harmonic_drift(Phi, rho, delta, eps, np.pi / 2, hydro) * amplitude**2 / 2
+        formula = "V = eps^2 delta U(Phi, rho) A^2 / 2 at theta = pi/2, beta = pi/4"
+        return _reference(value, formula, theta=np.pi / 2, beta=np.pi / 4)
+    if free_split and kind == "efficiency":
+        theta, beta, value = analytic.best_split_efficiency(Phi, rho, delta, eps, amplitude, hydro)
+        formula = "max over theta, beta of 3 V^2 / P (eqs. V, P4) at coefficient norm A"
+        return _reference(value, formula, theta=theta, beta=beta)
+    if problem.stroke == "fourier" and problem.budget == "power":
+        v = float(analytic.max_drift_at_power(Phi, rho, delta, amplitude, hydro))
+        if kind == "drift":
+            return _reference(v, "V = 2 delta |U| P0 lambda_max(Q^-1 J) (eqs. V, P4)")
+        return _reference(3.0 * v**2 / amplitude, "E = 3 V^2 / P0, V = 2 delta |U| P0 lambda_max")
+    return None
+
+
+def _reference(value, formula: str, **stroke: float) -> dict:
+    return {"value": float(value), "formula": formula} | {k: float(v) for k, v in stroke.items()}
