@@ -9,6 +9,8 @@ model.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -186,21 +188,22 @@ def best_split_efficiency(
     ``(theta, beta, efficiency)``.
     """
 
+    return _best_split(Phi, rho, delta, eps, amplitude, hydro)
+
+
+@functools.partial(jax.jit, static_argnames="hydro")
+def _best_split(Phi, rho, delta, eps, amplitude, hydro):
     def efficiency(x):
         stroke = _split_stroke(x[0], x[1], amplitude)
         v = drift(Phi, rho, delta, eps, stroke, hydro)
         return 3.0 * v**2 / power(Phi, rho, eps, stroke)
 
-    grid = jnp.stack(
-        jnp.meshgrid(
-            jnp.linspace(0.01, np.pi - 0.01, 157), jnp.linspace(0.01, np.pi / 2 - 0.01, 79)
-        ),
-        axis=-1,
-    ).reshape(-1, 2)
+    theta = jnp.linspace(0.01, np.pi - 0.01, 157)
+    beta = jnp.linspace(0.01, np.pi / 2 - 0.01, 79)
+    grid = jnp.stack(jnp.meshgrid(theta, beta), axis=-1).reshape(-1, 2)
     x = grid[jnp.argmax(jax.vmap(efficiency)(grid))]
     grad, hess = jax.grad(efficiency), jax.hessian(efficiency)
-    for _ in range(30):
-        x = x - jnp.linalg.solve(hess(x), grad(x))
+    x = jax.lax.fori_loop(0, 30, lambda _, x: x - jnp.linalg.solve(hess(x), grad(x)), x)
     return x[0], x[1], efficiency(x)
 
 

@@ -1,0 +1,192 @@
+"""Problems: well-posedness checks, reparameterisations, budgets, and the analytic references."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import vswim
+from vswim import analytic
+from vswim.objectives import (
+    Problem,
+    asymptotic_reference,
+    coefficient_norm,
+    decode,
+    evaluate,
+    initial_parameters,
+    random_parameters,
+)
+
+ROBOT = vswim.VRobot(1.2, 0.3, 0.01)
+HARMONIC = vswim.harmonic_stroke(np.pi / 2)
+
+
+def problem(**kwargs):
+    base = dict(
+        robot=ROBOT,
+        eps=0.05,
+        fixed_stroke=HARMONIC,
+        budget_value=np.sqrt(2.0),
+        Phi_bounds=(np.pi / 6, 5 * np.pi / 6),
+        rho_bounds=(0.01, 100.0),
+        samples=32,
+    )
+    return Problem(**(base | kwargs))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"objective": "speed"}, r"objective must be one of 'drift', 'reverse', 'efficiency'"),
+        ({"stroke": "free"}, r"stroke must be one of"),
+        ({"stroke": "fourier", "budget": "amplitude"}, r"ill posed .* multiplies the drift by k"),
+        ({"stroke": "fourier", "budget": "power", "objective": "reverse"}, r"run backwards"),
+        ({"stroke": "fourier"}, r"budget must be one of 'amplitude', 'power', got None"),
+        ({"stroke": "phase", "budget": "power"}, r'budget applies only to stroke = "fourier"'),
+        ({"stroke": "fixed"}, r"leaves nothing free"),
+        ({"geometry": ("Phi", "radius")}, r"geometry entry must be one of 'Phi', 'rho'"),
+        ({"geometry": ("rho",), "robot": vswim.LinearRobot(0.01)}, r"V-robot only"),
+        ({"geometry": ("Phi",), "Phi_bounds": (0.0, 2.0)}, r"Phi_bounds must lie within \(0, pi\)"),
+        ({"Phi_bounds": (2.0, 1.0)}, r"low < high"),
+        ({"hydro": "lamb"}, r"hydro must be one of"),
+        ({"stroke": "harmonic", "budget_value": 0.0}, r"budget_value must be > 0"),
+    ],
+)
+def test_ill_posed_or_bad_problems_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        problem(**kwargs)
+
+
+def test_efficiency_under_amplitude_budget_is_accepted():
+    problem(objective="efficiency", stroke="fourier", budget="amplitude", modes=3)
+
+
+def test_phase_parameters_round_trip_and_stay_in_domain():
+    pb = problem(geometry=("Phi", "rho"))
+    stroke = vswim.harmonic_stroke(2.1, theta1=0.0)
+    params = initial_parameters(pb, stroke)
+    robot, decoded = decode(pb, params)
+    np.testing.assert_allclose(decoded.cos, stroke.cos, atol=1e-12)
+    np.testing.assert_allclose(decoded.sin, stroke.sin, atol=1e-12)
+    assert float(robot.Phi) == pytest.approx(1.2) and float(robot.rho) == pytest.approx(0.3)
+    # extreme unconstrained values map inside the boxes
+    far = {k: jnp.full_like(v, 40.0) for k, v in params.items()}
+    robot, decoded = decode(pb, far)
+    assert float(robot.Phi) <= 5 * np.pi / 6 * (1 + 1e-15)
+    assert float(robot.rho) <= 100.0 * (1 + 1e-14)
+    theta = np.angle(decoded.cos[0, 0] - 1j * decoded.sin[0, 0]) - np.angle(
+        decoded.cos[1, 0] - 1j * decoded.sin[1, 0]
+    )
+    assert 0 < np.mod(theta, 2 * np.pi) <= np.pi
+
+
+def test_random_starts_cover_the_boxes():
+    pb = problem(geometry=("Phi", "rho"), stroke="harmonic")
+    params = random_parameters(pb, jax.random.key(0), 64)
+    robots, strokes = jax.vmap(lambda p: decode(pb, p))(params)
+    phi, rho = np.asarray(robots.Phi), np.asarray(robots.rho)
+    assert np.pi / 6 < phi.min() < 1.0 and 2.1 < phi.max() < 5 * np.pi / 6
+    assert 0.01 < rho.min() < 0.1 and 10 < rho.max() < 100
+    norms = jax.vmap(coefficient_norm)(strokes)
+    np.testing.assert_allclose(norms, np.sqrt(2.0), rtol=1e-13)
+
+
+def test_amplitude_budget_fixes_the_coefficient_norm():
+    pb = problem(
+        objective="efficiency", stroke="fourier", budget="amplitude", modes=3, budget_value=0.7
+    )
+    params = random_parameters(pb, jax.random.key(2), 1)
+    _, stroke = decode(pb, jax.tree_util.tree_map(lambda x: x[0], params))
+    assert float(coefficient_norm(stroke)) == pytest.approx(0.7, rel=1e-14)
+
+
+@pytest.mark.parametrize("hydro", ["paper", "rpy"])
+def test_power_budget_is_met_exactly_and_differentiated_implicitly(hydro):
+    p0 = 2e-3
+    pb = problem(stroke="fourier", budget="power", modes=2, budget_value=p0, eps=0.2, hydro=hydro)
+    params = jax.tree_util.tree_map(lambda x: x[0], random_parameters(pb, jax.random.key(3), 1))
+    robot, stroke = decode(pb, params)
+    res = vswim.simulate(robot, stroke, eps=0.2, hydro=hydro, samples=32)
+    assert float(res.power) == pytest.approx(p0, rel=1e-12)
+    # the gradient through the rescaling equals finite differences of the exact objective
+    z = params["coefficients"]
+    check_grads(
+        jax.jit(lambda z: evaluate(pb, {"coefficients": z}).loss), (z,), order=1, modes=("rev",)
+    )
+
+
+def test_evaluation_is_simulate_of_the_decoded_stroke():
+    pb = problem(stroke="harmonic", objective="efficiency", geometry=("rho",), hydro="rpy")
+    params = jax.tree_util.tree_map(lambda x: x[0], random_parameters(pb, jax.random.key(4), 1))
+    ev = evaluate(pb, params)
+    robot, stroke = decode(pb, params)
+    res = vswim.simulate(robot, stroke, eps=0.05, hydro="rpy", samples=32)
+    assert float(ev.efficiency) == float(res.efficiency) and float(ev.value) == float(
+        res.efficiency
+    )
+    assert float(ev.loss) == pytest.approx(-float(res.efficiency) / (0.05**2 * 0.01**2), rel=1e-15)
+    assert float(ev.clearance) == float(jnp.min(res.clearance))
+
+
+def test_references_agree_with_the_closed_forms():
+    ref = asymptotic_reference(problem(), ROBOT)
+    expected = 0.05**2 * 0.01 * float(analytic.U(1.2, 0.3))
+    assert ref["value"] == pytest.approx(expected, rel=1e-14) and ref["theta"] == np.pi / 2
+    ref = asymptotic_reference(
+        problem(objective="efficiency"), vswim.VRobot(np.pi / 2, 0.154, 0.01)
+    )
+    assert ref["value"] / (0.05**2 * 1e-4) == pytest.approx(0.885, abs=5e-4)  # DESIGN.md §3
+    assert asymptotic_reference(problem(hydro="oseen"), ROBOT)["value"] == pytest.approx(
+        expected / 2
+    )
+
+
+def test_best_phase_efficiency_is_the_maximum_over_theta():
+    for Phi, rho in ((1.0, 0.5), (np.pi / 2, 0.2), (2.3, 1.4)):
+        theta, e = analytic.best_phase_efficiency(Phi, rho, 1.0, 1.0)
+        grid = np.linspace(0.001, np.pi - 0.001, 20001)
+        brute = np.asarray(analytic.harmonic_efficiency(Phi, rho, 1.0, 1.0, grid))
+        assert float(e) == pytest.approx(brute.max(), rel=1e-7)
+        assert float(theta) == pytest.approx(grid[np.argmax(brute)], abs=1e-3)
+
+
+def test_best_split_efficiency_beats_equal_split_and_brute_force():
+    *_, e = analytic.best_split_efficiency(1.2, 0.3, 1.0, 1.0)
+    _, e_equal = analytic.best_phase_efficiency(1.2, 0.3, 1.0, 1.0)
+    assert float(e) > float(e_equal)
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # no random unit-norm stroke of up to 3 modes does better
+        z = rng.normal(size=(2, 2, 3))
+        z *= np.sqrt(2.0) / np.linalg.norm(z)
+        stroke = vswim.FourierStroke(cos=z[0], sin=z[1])
+        v = analytic.drift(1.2, 0.3, 1.0, 1.0, stroke)
+        assert 3 * float(v) ** 2 / float(analytic.power(1.2, 0.3, 1.0, stroke)) <= float(e) * (
+            1 + 1e-12
+        )
+
+
+def test_max_drift_at_power_is_the_brute_force_maximum():
+    # up to a time shift a one-mode stroke is l~ = cos(u) cos(tau), phi~ = sin(u) cos(tau - v)
+    p0 = 1.0
+    v_max = float(analytic.max_drift_at_power(1.2, 0.3, 1.0, p0))
+    u, v = np.meshgrid(np.linspace(0.01, np.pi - 0.01, 300), np.linspace(-np.pi, np.pi, 600))
+    a1, a2 = np.cos(u), np.sin(u)
+    k, s2 = 6 * 0.3 / 1.6**2, np.sin(2 * 1.2)
+    # eq. P4 for this stroke, written out: <l~_t^2> = a1^2/2, <phi~_t^2> = a2^2/2,
+    # <l~_t phi~_t> = a1 a2 cos(v)/2; correlation <l~ phi~_t> = a1 a2 sin(v) / 2
+    density = 0.5 * (a1**2 + a2**2) + 2 * 0.3 * (
+        0.5 * a1**2 * np.sin(1.2) ** 2
+        + 0.5 * a2**2 * np.cos(1.2) ** 2
+        + 0.5 * a1 * a2 * np.cos(v) * s2
+    )
+    corr = 0.5 * a1 * a2 * np.sin(v)
+    drift = 2 * float(analytic.U(1.2, 0.3)) * corr * p0 / (k * density)
+    assert drift.max() == pytest.approx(v_max, rel=1e-4)
+    # and more modes do not help: mode k has k times less drift per power
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        z = rng.normal(size=(2, 2, 3))
+        stroke = vswim.FourierStroke(cos=z[0], sin=z[1])
+        scale = np.sqrt(p0 / float(analytic.power(1.2, 0.3, 1.0, stroke)))
+        assert float(analytic.drift(1.2, 0.3, 1.0, scale, stroke)) <= v_max * (1 + 1e-12)
