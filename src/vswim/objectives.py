@@ -235,12 +235,17 @@ def _power_scale(problem: Problem, robot, unit: FourierStroke) -> jax.Array:
         return log_power(*frozen, log_s)
 
     log_s = 0.5 * (target - frozen_log_power(jnp.zeros(())))  # exact if P ~ s^2
-    slope = jnp.asarray(2.0)
-    for _ in range(_POWER_NEWTON_STEPS):
-        value, slope = jax.jvp(frozen_log_power, (log_s,), (jnp.ones(()),))
-        log_s = log_s - (value - target) / slope
-    log_s = jax.lax.stop_gradient(log_s)
-    slope = jax.lax.stop_gradient(slope)
+
+    def newton(_, carry):
+        log_s, _ = carry
+        value, slope = jax.jvp(frozen_log_power, (log_s,), (jnp.ones_like(log_s),))
+        return log_s - (value - target) / slope, slope
+
+    # a loop rather than unrolled steps: the simulation is compiled once, not once per step
+    log_s, slope = jax.lax.fori_loop(
+        0, _POWER_NEWTON_STEPS, newton, (log_s, jnp.full_like(log_s, 2.0))
+    )
+    log_s, slope = jax.lax.stop_gradient((log_s, slope))
     return jnp.exp(log_s - (log_power(robot, unit, problem.eps, log_s) - target) / slope)
 
 

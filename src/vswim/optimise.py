@@ -12,6 +12,7 @@ reported as failed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -60,11 +61,21 @@ class Optimiser:
             if not (isinstance(getattr(self, field), int) and getattr(self, field) >= 1):
                 raise ValueError(f"optimiser {field} must be an integer >= 1")
 
+    @property
+    def method(self) -> tuple[str, float, int]:
+        """What the compiled update depends on (the stopping rules do not)."""
+        return (self.name, self.learning_rate, self.memory)
+
     def transformation(self) -> optax.GradientTransformationExtraArgs:
         """The optax transformation these settings describe."""
-        if self.name == "adam":
-            return optax.adam(self.learning_rate)
-        return optax.lbfgs(memory_size=self.memory)
+        return _transformation(self.method)
+
+
+def _transformation(method: tuple[str, float, int]) -> optax.GradientTransformationExtraArgs:
+    name, learning_rate, memory = method
+    if name == "adam":
+        return optax.adam(learning_rate)
+    return optax.lbfgs(memory_size=memory)
 
 
 class StepReport(NamedTuple):
@@ -110,31 +121,44 @@ def _tree_where(mask: jax.Array, new: Any, old: Any) -> Any:
     return jax.tree_util.tree_map(lambda a, b: jnp.where(mask, a, b), new, old)
 
 
-def _build(problem: Problem, optimiser: Optimiser):
-    opt = optimiser.transformation()
+def _measure(problem: Problem, params):
+    """Scaled loss, its gradient and norm, and whether the iterate is finite and feasible."""
 
-    def loss_fn(params):
-        return evaluate(problem, params).loss
-
-    def scaled(params):
-        ev = evaluate(problem, params)
+    def scaled(p):
+        ev = evaluate(problem, p)
         return ev.loss, ev
 
-    def measure(params):
-        (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
-        gnorm = optax.tree.norm(grad)
-        ok = jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
-        return value, grad, gnorm, ok
+    (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
+    gnorm = optax.tree.norm(grad)
+    ok = jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
+    return value, grad, gnorm, ok
 
-    def step(params, state, value, grad, active):
-        if optimiser.name == "lbfgs":
+
+@functools.partial(jax.jit, static_argnames="method")
+def _start(problem: Problem, params, method: tuple[str, float, int]):
+    def one(p):
+        value, grad, gnorm, ok = _measure(problem, p)
+        return _transformation(method).init(p), value, grad, gnorm, ok
+
+    return jax.vmap(one)(params)
+
+
+@functools.partial(jax.jit, static_argnames="method")
+def _step(problem: Problem, params, state, value, grad, active, method: tuple[str, float, int]):
+    """One update of every start; starts that are inactive, or whose update lands on a
+    non-finite or infeasible iterate, keep their parameters."""
+    opt = _transformation(method)
+
+    def one(params, state, value, grad, active):
+        if method[0] == "lbfgs":
             updates, new_state = opt.update(
-                grad, state, params, value=value, grad=grad, value_fn=loss_fn
-            )
+                grad, state, params, value=value, grad=grad,
+                value_fn=lambda p: evaluate(problem, p).loss,
+            )  # fmt: skip
         else:
             updates, new_state = opt.update(grad, state, params)
         new_params = optax.apply_updates(params, updates)
-        new_value, new_grad, new_gnorm, new_ok = measure(new_params)
+        new_value, new_grad, new_gnorm, new_ok = _measure(problem, new_params)
         move = active & new_ok
         return (
             _tree_where(move, new_params, params),
@@ -145,15 +169,12 @@ def _build(problem: Problem, optimiser: Optimiser):
             move,
         )
 
-    def start(params):
-        value, grad, gnorm, ok = measure(params)
-        return opt.init(params), value, grad, gnorm, ok
+    return jax.vmap(one)(params, state, value, grad, active)
 
-    return (
-        jax.jit(jax.vmap(start)),
-        jax.jit(jax.vmap(step)),
-        jax.jit(jax.vmap(lambda p: evaluate(problem, p))),
-    )
+
+@jax.jit
+def _evaluate_all(problem: Problem, params) -> Evaluation:
+    return jax.vmap(lambda p: evaluate(problem, p))(params)
 
 
 def optimise(
@@ -175,8 +196,7 @@ def optimise(
     Raises:
         FloatingPointError: no start has a finite, feasible starting point.
     """
-    init, step, evaluate_all = _build(problem, optimiser)
-    state, value, grad, gnorm, ok = init(params)
+    state, value, grad, gnorm, ok = _start(problem, params, optimiser.method)
     ok = np.asarray(ok)
     if not ok.any():
         raise FloatingPointError(
@@ -192,8 +212,8 @@ def optimise(
         active = ~(failed | converged)
         if not active.any():
             break
-        params, state, value, grad, gnorm, moved = step(
-            params, state, value, grad, jnp.asarray(active)
+        params, state, value, grad, gnorm, moved = _step(
+            problem, params, state, value, grad, jnp.asarray(active), optimiser.method
         )
         loss_k, gnorm_k, moved = np.asarray(value), np.asarray(gnorm), np.asarray(moved)
         failed |= active & ~moved
@@ -208,7 +228,7 @@ def optimise(
             progress(
                 StepReport(k, loss_k, gnorm_k, ~(failed | converged), float(loss_k[good].min()))
             )
-    evaluation = evaluate_all(params)
+    evaluation = _evaluate_all(problem, params)
     final = np.where(failed, np.inf, np.asarray(evaluation.loss))
     return OptimisationResult(
         params=params,

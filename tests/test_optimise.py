@@ -1,0 +1,195 @@
+"""The optimiser against independent searches, the paper's optima and the small-amplitude theory."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import vswim
+from vswim import analytic
+from vswim.objectives import Problem, decode, random_parameters
+from vswim.optimise import Optimiser, _step, optimise
+
+LBFGS = Optimiser("lbfgs", steps=200)
+
+
+def make(robot, eps, objective, stroke, **kwargs):
+    base = dict(
+        robot=robot,
+        eps=eps,
+        fixed_stroke=vswim.harmonic_stroke(np.pi / 2),
+        budget_value=np.sqrt(2.0),
+        Phi_bounds=(np.pi / 6, 5 * np.pi / 6),
+        rho_bounds=(0.01, 100.0),
+        objective=objective,
+        stroke=stroke,
+        samples=16,
+    )
+    return Problem(**(base | kwargs))
+
+
+def solve(pb, starts=4, optimiser=LBFGS, seed=0):
+    res = optimise(pb, random_parameters(pb, jax.random.key(seed), starts), optimiser)
+    robot, stroke = decode(pb, res.best_params)
+    return res, robot, stroke
+
+
+def phase_lag(stroke):
+    lag = np.angle(stroke.cos[0, 0] - 1j * stroke.sin[0, 0]) - np.angle(
+        stroke.cos[1, 0] - 1j * stroke.sin[1, 0]
+    )
+    return float(np.mod(lag, 2 * np.pi))
+
+
+def golden_section_max(f, a, b, tol=1e-9):
+    """Maximiser of a unimodal f on [a, b], written independently of vswim's optimiser."""
+    g = (np.sqrt(5) - 1) / 2
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > tol:
+        if fc > fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)
+    return 0.5 * (a + b)
+
+
+# --- the paper's phase problem -------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def finite_phase():
+    robot = vswim.VRobot(1.2, 0.3, 0.05)
+    pb = make(robot, 0.2, "drift", "phase", hydro="rpy", samples=32)
+    return robot, pb, solve(pb)
+
+
+def test_phase_optimum_matches_golden_section(finite_phase):
+    robot, _, (res, _, stroke) = finite_phase
+    assert res.converged.all() and not res.failed.any()
+
+    @jax.jit
+    def drift(theta):
+        return vswim.simulate(
+            robot, vswim.harmonic_stroke(theta), eps=0.2, hydro="rpy", samples=32
+        ).drift
+
+    theta_gs = golden_section_max(lambda t: float(drift(t)), 0.5, 2.5)
+    assert phase_lag(stroke) == pytest.approx(theta_gs, abs=1e-6)
+    # every random start finds the same phase
+    thetas = np.pi * jax.nn.sigmoid(res.params["theta"])
+    np.testing.assert_allclose(thetas, theta_gs, atol=1e-6)
+
+
+def test_phase_shift_from_half_pi_vanishes_with_eps_and_delta(finite_phase):
+    _, _, (_, _, stroke) = finite_phase
+    shift_large = abs(phase_lag(stroke) - np.pi / 2)
+    robot = vswim.VRobot(1.2, 0.3, 0.005)
+    _, _, small = solve(make(robot, 0.02, "drift", "phase", hydro="rpy", samples=32))
+    shift_small = abs(phase_lag(small) - np.pi / 2)
+    assert shift_large > 1e-4  # a real finite-amplitude effect, not round-off
+    assert shift_small < shift_large / 50  # O(eps^2) or O(eps delta): tenfold smaller, >50x less
+
+
+def test_open_v_optimal_phase_is_exactly_half_pi():
+    # at Phi = pi/2 the mirror symmetry fixes theta = pi/2 at any amplitude
+    robot = vswim.VRobot(np.pi / 2, 0.3, 0.05)
+    _, _, stroke = solve(make(robot, 0.2, "drift", "phase", hydro="rpy", samples=32))
+    assert phase_lag(stroke) == pytest.approx(np.pi / 2, abs=1e-7)
+
+
+def test_adam_reaches_the_same_phase(finite_phase):
+    _, pb, (_, _, stroke) = finite_phase
+    adam = Optimiser("adam", learning_rate=0.05, steps=600, gtol=1e-8)
+    _, _, adam_stroke = solve(pb, starts=2, optimiser=adam)
+    assert phase_lag(adam_stroke) == pytest.approx(phase_lag(stroke), abs=1e-5)
+
+
+# --- co-design and the paper's published optima ------------------------------------------------
+
+
+def test_codesign_finds_paper_max_drift():
+    pb = make(vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "drift", "phase", geometry=("Phi", "rho"))
+    res, robot, _ = solve(pb)
+    assert float(robot.Phi) == pytest.approx(np.pi / 2, abs=1e-3)
+    assert float(robot.rho) == pytest.approx((np.sqrt(57) - 7) / 2, abs=1e-3)
+    assert float(res.evaluation.drift[res.best]) / 1e-12 == pytest.approx(0.4735, abs=1e-3)
+
+
+def test_efficiency_equal_amplitudes_then_free_split():
+    pb = make(vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "efficiency", "phase", geometry=("Phi", "rho"))
+    res, robot, _ = solve(pb)
+    equal = float(res.evaluation.efficiency[res.best]) / 1e-16
+    assert float(robot.Phi) == pytest.approx(np.pi / 2, abs=1e-3)
+    assert float(robot.rho) == pytest.approx(0.154, abs=1e-3)
+    assert equal == pytest.approx(0.885, abs=1e-3)
+    pb = make(vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "efficiency", "harmonic", geometry=("Phi", "rho"))
+    res, robot, _ = solve(pb)
+    free = float(res.evaluation.efficiency[res.best]) / 1e-16
+    assert free > equal * 1.003  # the power's quadratic form weights l~ and phi~ differently
+    # and the gain is what the closed form predicts at that geometry
+    *_, e_split = analytic.best_split_efficiency(float(robot.Phi), float(robot.rho), 1e-4, 1e-4)
+    assert free == pytest.approx(float(e_split) / 1e-16, rel=1e-3)
+
+
+def test_reverse_swimming_minimum():
+    pb = make(
+        vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "reverse", "phase", geometry=("Phi", "rho"),
+        Phi_bounds=(0.3, 1.5), rho_bounds=(0.1, 10.0),
+    )  # fmt: skip
+    res, robot, _ = solve(pb)
+    assert float(res.evaluation.drift[res.best]) / 1e-12 == pytest.approx(-0.2607, abs=1e-3)
+    assert float(robot.Phi) == pytest.approx(0.69, abs=0.01)
+    assert float(robot.rho) == pytest.approx(1.65, abs=0.02)
+
+
+# --- free Fourier strokes at small amplitude ---------------------------------------------------
+
+
+def test_max_drift_at_fixed_power_is_the_eigenvalue_bound():
+    p0 = 1e-8
+    pb = make(vswim.VRobot(1.2, 0.3, 1e-4), 1e-4, "drift", "fourier", budget="power",
+              budget_value=p0, modes=3)  # fmt: skip
+    res, _, stroke = solve(pb, starts=3)
+    best = res.best
+    assert float(res.evaluation.power[best]) == pytest.approx(p0, rel=1e-12)
+    bound = float(analytic.max_drift_at_power(1.2, 0.3, 1e-4, p0))
+    assert float(res.evaluation.drift[best]) == pytest.approx(bound, rel=1e-3)
+    # the optimum is a single first harmonic: higher modes are k times less efficient
+    energy = np.asarray(stroke.cos) ** 2 + np.asarray(stroke.sin) ** 2
+    assert energy[:, 1:].sum() < 1e-6 * energy.sum()
+
+
+def test_max_efficiency_at_fixed_amplitude_is_the_best_split():
+    pb = make(vswim.VRobot(1.2, 0.3, 1e-4), 1e-4, "efficiency", "fourier", budget="amplitude",
+              modes=2)  # fmt: skip
+    res, _, _ = solve(pb, starts=3)
+    *_, e = analytic.best_split_efficiency(1.2, 0.3, 1e-4, 1e-4)
+    assert float(res.evaluation.efficiency[res.best]) == pytest.approx(float(e), rel=1e-3)
+
+
+# --- the loop itself ---------------------------------------------------------------------------
+
+
+def test_infeasible_start_is_reported_failed_and_others_proceed():
+    robot = vswim.VRobot(0.5, 1.0, 0.3)  # big spheres: a closed V overlaps
+    pb = make(robot, 0.05, "drift", "phase", geometry=("Phi",), Phi_bounds=(0.05, 3.0))
+    params = {"theta": jnp.array([0.0, 0.0]), "Phi": jnp.array([-6.0, 0.0])}  # Phi ~ 0.06, 1.5
+    res = optimise(pb, params, Optimiser("lbfgs", steps=20))
+    assert bool(res.failed[0]) and not bool(res.failed[1]) and res.best == 1
+    assert np.isfinite(res.loss_history[:, 1]).all()
+
+
+def test_deterministic_and_compiled_once(finite_phase):
+    _, pb, (res, _, _) = finite_phase
+    size = _step._cache_size()
+    again = optimise(pb, random_parameters(pb, jax.random.key(0), 4), LBFGS)
+    np.testing.assert_array_equal(again.loss_history, res.loss_history)
+    # a new amplitude is a new value, not a new program
+    pb2 = make(vswim.VRobot(1.1, 0.4, 0.04), 0.15, "drift", "phase", hydro="rpy", samples=32)
+    optimise(pb2, random_parameters(pb2, jax.random.key(1), 4), Optimiser("lbfgs", steps=3))
+    assert _step._cache_size() == size
