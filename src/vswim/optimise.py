@@ -158,7 +158,16 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
         else:
             updates, new_state = opt.update(grad, state, params)
         new_params = optax.apply_updates(params, updates)
-        new_value, new_grad, new_gnorm, new_ok = _measure(problem, new_params)
+        if method[0] == "lbfgs":
+            # the line search has already evaluated the loss and its gradient at new_params
+            new_value = optax.tree.get(new_state, "value")
+            new_grad = optax.tree.get(new_state, "grad")
+            new_gnorm = optax.tree.norm(new_grad)
+            ev = evaluate(problem, new_params)
+            new_ok = jnp.isfinite(new_value) & jnp.isfinite(new_gnorm)
+            new_ok &= (ev.clearance > 0) & (ev.min_arm > 0)
+        else:
+            new_value, new_grad, new_gnorm, new_ok = _measure(problem, new_params)
         move = active & new_ok
         return (
             _tree_where(move, new_params, params),
