@@ -1,5 +1,5 @@
 # Two commands set everything up on a fresh machine with Python 3.11:
-#   make run    runs the main job on configs/default.toml (results in results/default)
+#   make run    optimises configs/default.toml (results in results/default)
 #   make test   runs the test suite
 PYTHON ?= python3
 VENV := .venv
@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/vswim evaluate $(CONFIG) --out $(OUT)
+	$(BIN)/vswim run $(CONFIG) --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests notebooks

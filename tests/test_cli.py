@@ -49,7 +49,7 @@ def test_evaluate_writes_json_npz_and_figures(default_run):
     assert analytic["relative_difference"] == pytest.approx(
         (result["drift"] - analytic["drift"]) / analytic["drift"]
     )
-    assert abs(analytic["relative_difference"]) < 0.02  # eps = 0.05, delta = 0.01: near asymptotic
+    assert abs(analytic["relative_difference"]) < 0.02  # eps = 0.1, delta = 0.01: near asymptotic
 
 
 def test_result_json_drift_is_reproduced_by_simulate(default_run):

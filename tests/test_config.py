@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -15,11 +16,15 @@ from vswim.config import (
     SECTIONS,
     Config,
     ConfigError,
+    ObjectiveConfig,
+    build_optimiser,
+    build_problem,
     build_robot,
     build_stroke,
     load_config,
     parse_config,
 )
+from vswim.optimise import Optimiser
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "configs" / "default.toml"
@@ -45,19 +50,22 @@ def load_error(path: Path) -> str:
 # ---------------------------------------------------------------------------------------------
 
 
-def test_default_file_is_the_papers_maximal_drift_case():
+def test_default_file_optimises_efficiency_from_the_papers_maximal_drift_case():
     cfg = load_config(DEFAULT)
     assert cfg.robot.kind == "v"
     assert cfg.robot.Phi == pytest.approx(math.pi / 2, abs=1e-15)
     assert cfg.robot.rho == pytest.approx(analytic.RHO_MAX_DRIFT, abs=1e-12)
     assert (cfg.robot.delta, cfg.stroke.eps, cfg.model.hydro, cfg.model.samples) == (
         0.01,
-        0.05,
+        0.1,
         "rpy",
-        256,
+        64,
     )
     assert cfg.stroke.initial == "harmonic"
     assert cfg.stroke.theta == pytest.approx(math.pi / 2, abs=1e-15)
+    o = cfg.objective
+    assert (o.kind, o.stroke, o.geometry) == ("efficiency", "harmonic", ("rho",))
+    assert o.amplitude == pytest.approx(math.sqrt(2), rel=1e-15)
 
 
 def test_empty_file_gives_the_documented_defaults(tmp_path):
@@ -274,3 +282,244 @@ def test_utf8_with_bom_is_accepted(tmp_path):
 
 def test_config_error_is_a_value_error():
     assert issubclass(ConfigError, ValueError)
+
+
+# ---------------------------------------------------------------------------------------------
+# [objective], [optimiser], [expect]
+# ---------------------------------------------------------------------------------------------
+
+BAD_RUN = {
+    # ill-posed problems, refused by vswim.objectives.Problem with its reason
+    "drift with an amplitude budget": (
+        '[objective]\nkind = "drift"\nstroke = "fourier"\nbudget = "amplitude"\n',
+        ['[objective] budget = "amplitude"', "ill posed", "multiplies the drift by k"],
+    ),
+    "reverse with a free stroke": (
+        '[objective]\nkind = "reverse"\nstroke = "fourier"\nbudget = "power"\n',
+        ['[objective] stroke = "fourier"', "run backwards"],
+    ),
+    "fixed stroke, no geometry": (
+        '[objective]\nstroke = "fixed"\n',
+        ['[objective] stroke = "fixed"', "leaves nothing free"],
+    ),
+    "geometry of the linear robot": (
+        '[robot]\nkind = "linear"\n[objective]\ngeometry = ["rho"]\n',
+        ["[objective] geometry", "V-robot only"],
+    ),
+    "fourier needs a budget": (
+        '[objective]\nstroke = "fourier"\n',
+        ["[objective] budget", "required"],
+    ),
+    "budget for a phase stroke": (
+        '[objective]\nbudget = "power"\n',
+        ['[objective] budget = "power"', 'only to stroke = "fourier"'],
+    ),
+    "amplitude for a phase stroke": (
+        "[objective]\namplitude = 1.0\n",
+        ["[objective] amplitude = 1.0", "applies only to", "unit amplitudes"],
+    ),
+    "power with an amplitude budget": (
+        '[objective]\nkind = "efficiency"\nstroke = "fourier"\nbudget = "amplitude"\npower = 1.0\n',
+        ["[objective] power = 1.0", 'budget = "power"'],
+    ),
+    # ranges, from the Problem
+    "amplitude": (
+        '[objective]\nstroke = "harmonic"\namplitude = 0\n',
+        ["[objective] amplitude = 0: must be > 0"],
+    ),
+    "default amplitude": (
+        '[stroke]\ninitial = "coefficients"\ncos = [[0.0], [0.0]]\nsin = [[0.0], [0.0]]\n'
+        '[objective]\nstroke = "harmonic"\n',
+        ["[objective] amplitude: must be > 0", "the default, the initial stroke's"],
+    ),
+    "Phi_bounds order": (
+        '[objective]\ngeometry = ["Phi"]\nPhi_bounds = [2.0, 1.0]\n',
+        ["[objective] Phi_bounds = [2.0, 1.0]: must be [low, high] with low < high"],
+    ),
+    "Phi_bounds range": (
+        '[objective]\ngeometry = ["Phi"]\nPhi_bounds = [0.0, 2.0]\n',
+        ["[objective] Phi_bounds = [0.0, 2.0]: must lie within (0, pi)"],
+    ),
+    "robot outside the box": (
+        '[objective]\ngeometry = ["Phi", "rho"]\nPhi_bounds = [0.3, 1.5]\n',
+        ["[objective] Phi_bounds = [0.3, 1.5]", "Phi = 1.57", "lies outside"],
+    ),
+    "rho_bounds sign": (
+        '[objective]\ngeometry = ["rho"]\nrho_bounds = [-1.0, 2.0]\n',
+        ["[objective] rho_bounds = [-1.0, 2.0]: must be positive"],
+    ),
+    "bounds length": (
+        '[objective]\ngeometry = ["rho"]\nrho_bounds = [1.0]\n',
+        ["[objective] rho_bounds = [1.0]", "two numbers"],
+    ),
+    "bounds that do not apply": (
+        '[objective]\ngeometry = ["rho"]\nPhi_bounds = [0.5, 2.5]\n',
+        ["[objective] Phi_bounds", 'geometry includes "Phi"'],
+    ),
+    # choices and types
+    "kind": ('[objective]\nkind = "speed"\n', ['[objective] kind = "speed"', '"drift"']),
+    "stroke choice": ('[objective]\nstroke = "Phase"\n', ['did you mean "phase"']),
+    "geometry entry": ('[objective]\ngeometry = ["rh"]\n', ['"rh" is not one of', '"rho"']),
+    "geometry type": ('[objective]\ngeometry = "rho"\n', ["[objective] geometry", "array"]),
+    "geometry twice": ('[objective]\ngeometry = ["rho", "rho"]\n', ["twice"]),
+    "objective key": ("[objective]\nknd = 1\n", ["[objective] knd", "did you mean 'kind'?"]),
+    "optimiser name": ('[optimiser]\nname = "sgd"\n', ['[optimiser] name = "sgd"', '"lbfgs"']),
+    "learning rate for lbfgs": (
+        "[optimiser]\nlearning_rate = 0.1\n",
+        ["[optimiser] learning_rate = 0.1", 'name = "adam"'],
+    ),
+    "memory for adam": ('[optimiser]\nname = "adam"\nmemory = 5\n', ['name = "lbfgs"']),
+    "learning rate": (
+        '[optimiser]\nname = "adam"\nlearning_rate = -0.1\n',
+        ["[optimiser] learning_rate = -0.1: must be > 0"],
+    ),
+    "steps": ("[optimiser]\nsteps = 0\n", ["[optimiser] steps = 0: must be an integer >= 1"]),
+    "tolerance": ("[optimiser]\ntolerance = 0\n", ["[optimiser] tolerance = 0: must be > 0"]),
+    "rtol": ("[optimiser]\nrtol = -1e-9\n", ["[optimiser] rtol = -1e-09: must be > 0"]),
+    "patience": ("[optimiser]\npatience = 0\n", ["[optimiser] patience = 0"]),
+    "starts": ("[optimiser]\nstarts = 0\n", ["[optimiser] starts = 0: must be an integer >= 1"]),
+    "starts type": ("[optimiser]\nstarts = 2.0\n", ["[optimiser] starts = 2.0", "integer"]),
+    "tolerance misspelt": ("[optimiser]\ntolerence = 1e-9\n", ["did you mean 'tolerance'?"]),
+    "expect shape": ("[expect]\nrho = 0.15\n", ["[expect] rho = 0.15", "array"]),
+    "expect length": ("[expect]\nrho = [0.15]\n", ["[expect] rho = [0.15]", "[value, atol]"]),
+    "expect atol": ("[expect]\nrho = [0.15, -1]\n", ["[expect] rho", "atol", ">= 0"]),
+    "expect key": ("[expect]\nscaled = [1, 0.1]\n", ["did you mean 'scaled_value'?"]),
+    "expect theta": (
+        '[objective]\nstroke = "fixed"\ngeometry = ["rho"]\n[expect]\ntheta = [1.5, 0.1]\n',
+        ["[expect] theta", '"phase" or "harmonic"'],
+    ),
+    "expect Phi of a linear robot": (
+        '[robot]\nkind = "linear"\n[expect]\nPhi = [1.5, 0.1]\n',
+        ["[expect] Phi", "V-robot"],
+    ),
+    "expect analytic value": (
+        "[expect]\nanalytic_relative = [1, 0.1]\n",
+        ["[expect] analytic_relative", "must be 0"],
+    ),
+    "expect analytic without a reference": (
+        '[objective]\nstroke = "fixed"\ngeometry = ["rho"]\n[expect]\n'
+        "analytic_relative = [0, 0.1]\n",
+        ["[expect] analytic_relative", "no small-amplitude reference"],
+    ),
+    "seed": ("[stroke]\nseed = -1\n", ["[stroke] seed = -1", "[0, 2^63)"]),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_RUN))
+def test_bad_run_section_is_one_line_naming_section_and_key(tmp_path, name):
+    text, expected = BAD_RUN[name]
+    message = load_error(write(tmp_path, text))
+    for part in expected:
+        assert part in message, message
+
+
+def test_ill_posedness_reason_is_the_problems_own():
+    with pytest.raises(ValueError) as lib:
+        build_problem(
+            dataclasses.replace(
+                Config(),
+                objective=ObjectiveConfig("drift", "fourier", "amplitude", amplitude=1.0),
+            )
+        )
+    with pytest.raises(ConfigError) as ours:
+        parse_config(
+            {"objective": {"kind": "drift", "stroke": "fourier", "budget": "amplitude"}}, "x.toml"
+        )
+    assert str(ours.value) == f'x.toml: [objective] budget = "amplitude": {lib.value}'
+
+
+def test_run_sections_default_to_the_papers_phase_problem_and_one_lbfgs_start():
+    cfg = parse_config({})
+    assert cfg.objective == ObjectiveConfig("drift", "phase")
+    assert cfg.optimiser.starts == 1 and cfg.optimiser.name == "lbfgs"
+    assert cfg.expect.items() == []
+    problem = build_problem(cfg)
+    assert (problem.objective, problem.stroke, problem.budget, problem.geometry) == (
+        "drift", "phase", None, (),
+    )  # fmt: skip
+    optimiser = build_optimiser(cfg)
+    assert optimiser == Optimiser()  # the library's defaults
+
+
+def test_budget_defaults_are_the_initial_strokes_and_are_echoed():
+    amplitude = parse_config({"objective": {"stroke": "harmonic"}, "stroke": {"theta": 1.0}})
+    assert amplitude.objective.amplitude == pytest.approx(math.sqrt(2), rel=1e-15)
+    assert amplitude.to_dict()["objective"]["amplitude"] == amplitude.objective.amplitude
+    data = {
+        "objective": {"kind": "efficiency", "stroke": "fourier", "budget": "power"},
+        "stroke": {"modes": 2, "eps": 0.05},
+        "model": {"samples": 32},
+    }
+    cfg = parse_config(data)
+    robot, stroke = build_robot(cfg), build_stroke(cfg)
+    power = vswim.simulate(robot, stroke, eps=0.05, hydro="rpy", samples=32).power
+    assert cfg.objective.power == float(power)
+    problem = build_problem(cfg)
+    assert float(problem.budget_value) == float(power)
+    assert problem.modes == 2 and problem.budget == "power"
+
+
+def test_problem_and_optimiser_are_built_from_the_config():
+    cfg = parse_config(
+        {
+            "robot": {"Phi": 1.0, "rho": 1.0},
+            "objective": {
+                "kind": "reverse",
+                "geometry": ["Phi", "rho"],
+                "Phi_bounds": [0.3, 1.5],
+                "rho_bounds": [0.1, 10],
+            },
+            "optimiser": {
+                "name": "adam",
+                "learning_rate": 0.02,
+                "steps": 7,
+                "tolerance": 1e-6,
+                "rtol": 1e-8,
+                "patience": 3,
+                "starts": 5,
+            },
+            "model": {"hydro": "paper", "samples": 16},
+        }
+    )
+    problem = build_problem(cfg)
+    assert problem.objective == "reverse" and problem.geometry == ("Phi", "rho")
+    np.testing.assert_array_equal(problem.Phi_bounds, [0.3, 1.5])
+    np.testing.assert_array_equal(problem.rho_bounds, [0.1, 10.0])
+    assert (problem.hydro, problem.samples) == ("paper", 16)
+    assert build_optimiser(cfg) == Optimiser(
+        name="adam", learning_rate=0.02, steps=7, gtol=1e-6, rtol=1e-8, patience=3
+    )
+    assert cfg.optimiser.starts == 5
+
+
+@pytest.mark.parametrize(
+    "data",
+    [
+        {"objective": {"kind": "efficiency", "stroke": "harmonic", "geometry": ["rho"]}},
+        {
+            "objective": {"kind": "efficiency", "stroke": "fourier", "budget": "amplitude"},
+            "stroke": {"modes": 3},
+        },
+        {
+            "objective": {"stroke": "fixed", "geometry": ["Phi"], "Phi_bounds": [1.0, 2.0]},
+            "optimiser": {"name": "adam", "learning_rate": 0.1, "starts": 3},
+            "expect": {"Phi": [1.5, 0.1], "scaled_value": [0.2, 0.05]},
+        },
+        {"expect": {"theta": [1.57, 1e-3], "analytic_relative": [0, 1e-2]}},
+    ],
+)
+def test_run_sections_round_trip_through_parse_and_json(data):
+    cfg = parse_config(data)
+    assert parse_config(cfg.to_dict()) == cfg
+    assert parse_config(json.loads(json.dumps(cfg.to_dict()))) == cfg
+
+
+def test_expect_items_keep_the_documented_order():
+    cfg = parse_config({"expect": {"scaled_value": [0.47, 1e-3], "Phi": [1.57, 1e-3]}})
+    assert cfg.expect.items() == [("Phi", 1.57, 1e-3), ("scaled_value", 0.47, 1e-3)]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.toml")), ids=lambda p: p.name)
+def test_shipped_configs_load(path):
+    cfg = load_config(path)
+    assert parse_config(cfg.to_dict()) == cfg

@@ -12,22 +12,41 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import io  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import zipfile  # noqa: E402
-from collections.abc import Mapping, Sequence  # noqa: E402
+from collections.abc import Callable, Mapping, Sequence  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any, NoReturn  # noqa: E402
 
+import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+import optax  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim import analytic  # noqa: E402
-from vswim.config import Config, ConfigError, build_robot, build_stroke, load_config  # noqa: E402
-from vswim.geometry import Robot, VRobot, physical_radii  # noqa: E402
-from vswim.plots import FIGURES, write_atomic, write_figures  # noqa: E402
+from vswim import analytic, objectives  # noqa: E402
+from vswim.config import (  # noqa: E402
+    Config,
+    ConfigError,
+    build_optimiser,
+    build_problem,
+    build_robot,
+    build_stroke,
+    load_config,
+)
+from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii  # noqa: E402
+from vswim.optimise import OptimisationResult, StepReport, optimise  # noqa: E402
+from vswim.plots import (  # noqa: E402
+    CONVERGENCE,
+    FIGURES,
+    plot_convergence,
+    write_atomic,
+    write_figures,
+)
 
 __all__ = ["build_parser", "main"]
 
@@ -44,28 +63,42 @@ _UNITS = {
 
 _MAIN_DESCRIPTION = """\
 vswim: constrained Stokes dynamics of sphere-and-arm micro-robots (the V-shape three-sphere
-robot of the seed paper, and the linear three-sphere robot), in float64 JAX.
+robot of the seed paper, and the linear three-sphere robot), in float64 JAX, and
+gradient-based optimisation of their strokes and geometry.
 
-A run is described by a TOML config file with sections [robot], [stroke], [model] and [output];
-configs/default.toml lists every key with its meaning, and `python -m pydoc vswim.config` gives
-the full reference. Configs are checked strictly before any work starts: an unknown or
-misspelt key, a wrong type, a value out of range or a stroke that makes spheres overlap is an
-error naming the file, section and key.
+A run is described by a TOML config file with sections [robot], [stroke], [model],
+[objective], [optimiser], [expect] and [output]; configs/*.toml list the keys with their
+meaning, and `python -m pydoc vswim.config` gives the full reference. Configs are checked
+strictly before any work starts: an unknown or misspelt key, a wrong type, a value out of
+range, an ill-posed optimisation problem or a stroke that makes spheres overlap is an error
+naming the file, section and key.
 
 Units throughout: lengths in L (mean arm length), time in 1/omega, velocities in L omega,
 powers in 6 pi eta R_char L^2 omega^2."""
 
 _MAIN_EPILOG = """\
-example:
-  vswim evaluate configs/default.toml --out results/default
+examples:
+  vswim run configs/default.toml --out results/default     # optimise (what `make run` does)
+  vswim run configs/paper_phase.toml --steps 20 --starts 2  # a quick variant
+  vswim evaluate configs/default.toml --out results/eval    # simulate the initial stroke only
 
 Run `vswim COMMAND --help` for the options of a command.
 exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
 
-_EVALUATE_DESCRIPTION = """\
+_FILES_EVALUATE = """\
+  result.npz       time series over one period: one array per field of vswim.SwimResult
+                   (tau, shape, shape_rate, body_velocity, multipliers, forces,
+                   instantaneous_power, positions, heading, clearance, ...) plus drag_radii,
+                   physical_radii, reference_shape, stroke_cos, stroke_sin and eps
+  stroke_loop.png  the stroke's loop in shape space        (when [output] figures = true)
+  time_series.png  shape, U_x and power over one period
+  snapshots.png    the robot in the lab frame over one period"""
+
+_EVALUATE_DESCRIPTION = f"""\
 Simulate one period of the robot running the initial stroke of CONFIG ([stroke] initial:
 harmonic, random or coefficients) with the hydrodynamic model of [model], print a summary and
-write the results to DIR.
+write the results to DIR. The sections [objective], [optimiser] and [expect] are checked but
+not used.
 
 The summary gives the drift V = <U_x> (mean swimming velocity, L omega), the mean power P
 (6 pi eta R_char L^2 omega^2), the Lighthill efficiency E = 3 V^2 / P, and the small-amplitude
@@ -78,13 +111,7 @@ Files written to DIR (each atomically: a partial file is never left behind):
                    and physical sphere radii), the stroke's Fourier coefficients cos and sin
                    (2 x K, row 0: l or l1, row 1: phi or l2), the asymptotic drift and relative
                    difference, versions, and the config echoed back with its defaults
-  result.npz       time series over one period: one array per field of vswim.SwimResult
-                   (tau, shape, shape_rate, body_velocity, multipliers, forces,
-                   instantaneous_power, positions, heading, clearance, ...) plus drag_radii,
-                   physical_radii, reference_shape, stroke_cos, stroke_sin and eps
-  stroke_loop.png  the stroke's loop in shape space        (when [output] figures = true)
-  time_series.png  shape, U_x and power over one period
-  snapshots.png    the robot in the lab frame over one period"""
+{_FILES_EVALUATE}"""
 
 _EVALUATE_EPILOG = """\
 examples:
@@ -92,6 +119,55 @@ examples:
   vswim evaluate configs/default.toml --out /tmp/run1  # writes to /tmp/run1
 
 exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
+
+_RUN_DESCRIPTION = f"""\
+Optimise the stroke (and optionally the geometry Phi, rho) of CONFIG, print a summary and
+write the results to DIR.
+
+[objective] says what is optimised (DESIGN.md section 4 explains why each needs its budget):
+  kind      "drift" (maximise V), "reverse" (minimise V) or "efficiency" (maximise
+            Lighthill's E = 3 V^2 / P)
+  stroke    "phase"     the paper's l~ = cos(tau), phi~ = cos(tau - theta), theta free
+            "harmonic"  also the amplitude split free, at coefficient norm `amplitude`
+            "fourier"   all 4 K coefficients free ([stroke] modes = K), under budget =
+                        "power" (mean power P0 = `power`) or "amplitude" (efficiency only)
+            "fixed"     the [stroke] initial stroke; only the geometry is free
+  geometry  e.g. ["Phi", "rho"], within Phi_bounds and rho_bounds
+[optimiser] says how: name ("lbfgs" or "adam"), steps, tolerance (on the gradient norm of
+the scaled objective), rtol and patience (relative change), starts. Start 0 is the [stroke]
+initial stroke; starts 1.. are random (seed [stroke] seed), all optimised at once. The best
+start is reported, and simulated again with vswim.simulate: the drift, power and efficiency
+written are exactly what simulate gives for the written robot and stroke.
+
+The objective is scaled to natural units: V / (eps^2 delta) for drift and reverse,
+E / (eps^2 delta^2) for efficiency. Progress (best scaled objective, starts still running)
+is shown on stderr when it is a terminal. [expect] lists reference values [value, atol]
+(Phi, rho, theta, scaled_value, analytic_relative) that the run checks: a failed check prints
+a FAILED line and is recorded in result.json, but the exit status stays 0.
+
+Files written to DIR (each atomically: a partial file is never left behind):
+  result.json      the objective and its budget, value (V or E, unscaled) and scaled_value,
+                   drift, power, efficiency, eps, hydro, samples, the optimised robot (with
+                   drag and physical sphere radii) and stroke (cos and sin, 2 x K; for phase
+                   and harmonic strokes also theta and the amplitudes), the history (per
+                   step: best scaled objective and gradient norm; per start: final value,
+                   converged and failed flags), the small-amplitude analytic optimum and the
+                   relative difference where one is known, the [expect] checks, versions,
+                   and the config echoed back with its defaults and overrides
+{_FILES_EVALUATE}
+                   (result.npz also: loss_history, grad_norm_history, per step and start)
+  {CONVERGENCE}  objective, distance to the best value and gradient norm per step, for
+                   every start"""
+
+_RUN_EPILOG = """\
+examples:
+  vswim run configs/default.toml                          # writes to [output] dir
+  vswim run configs/paper_codesign.toml --out /tmp/cd     # writes to /tmp/cd
+  vswim run configs/finite_amplitude.toml --steps 30 --starts 2 --no-figures
+
+The same config and seed give a byte-identical result.json (it holds no timestamps).
+exit status: 0 success (also when an [expect] check fails: look for FAILED), 2 usage or
+configuration error (nothing is written), 1 other failure (e.g. no feasible starting point)."""
 
 
 class _UsageError(Exception):
@@ -109,6 +185,33 @@ def _version_text() -> str:
     return f"vswim {vswim.__version__} (jax {jax.__version__}, numpy {np.__version__})"
 
 
+def _positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
+def _add_output_options(command: argparse.ArgumentParser) -> None:
+    command.add_argument(
+        "config", metavar="CONFIG", help="TOML config file, e.g. configs/default.toml"
+    )
+    command.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output directory (created if missing; overrides [output] dir of CONFIG)",
+    )
+    command.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="do not draw the PNG figures (overrides [output] figures = true)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``vswim`` argument parser with its subcommands."""
     parser = _Parser(
@@ -121,26 +224,36 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(
         title="commands", dest="command", metavar="COMMAND", required=True
     )
+    run = commands.add_parser(
+        "run",
+        help="optimise the configured stroke (and geometry); write result.json, result.npz, "
+        "figures",
+        description=_RUN_DESCRIPTION,
+        epilog=_RUN_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_output_options(run)
+    run.add_argument(
+        "--steps",
+        metavar="N",
+        type=_positive_int,
+        help="the most optimiser steps per start (overrides [optimiser] steps)",
+    )
+    run.add_argument(
+        "--starts",
+        metavar="N",
+        type=_positive_int,
+        help="number of starting points (overrides [optimiser] starts)",
+    )
+    run.set_defaults(handler=_run)
     evaluate = commands.add_parser(
         "evaluate",
-        help="simulate the configured robot and stroke, write result.json, result.npz, figures",
+        help="simulate the configured robot and initial stroke, without optimising",
         description=_EVALUATE_DESCRIPTION,
         epilog=_EVALUATE_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    evaluate.add_argument(
-        "config", metavar="CONFIG", help="TOML config file, e.g. configs/default.toml"
-    )
-    evaluate.add_argument(
-        "--out",
-        metavar="DIR",
-        help="output directory (created if missing; overrides [output] dir of CONFIG)",
-    )
-    evaluate.add_argument(
-        "--no-figures",
-        action="store_true",
-        help="do not draw the PNG figures (overrides [output] figures = true)",
-    )
+    _add_output_options(evaluate)
     evaluate.set_defaults(handler=_evaluate)
     return parser
 
@@ -168,132 +281,65 @@ def _fail(message: str, status: int) -> int:
 
 
 # --------------------------------------------------------------------------------------------
-# evaluate
+# Shared by the commands: output directory, result entries, writing
 # --------------------------------------------------------------------------------------------
 
 
-def _evaluate(args: argparse.Namespace) -> int:
-    """``vswim evaluate``: validate the config, simulate one period of its initial stroke, and
-    write result.json, result.npz and the figures (drift in ``L omega``, power in
-    ``6 pi eta R_char L^2 omega^2``). Config errors propagate as :class:`ConfigError`."""
-    cfg = load_config(args.config)
-    out = Path(args.out) if args.out is not None else Path(cfg.output.dir)
+def _output_dir(args: argparse.Namespace, cfg: Config) -> Path:
+    """``--out`` or ``[output] dir``; an existing non-directory is a usage error."""
     if args.out is not None and not args.out:
         raise _UsageError("--out DIR must not be empty")
+    out = Path(args.out) if args.out is not None else Path(cfg.output.dir)
     if out.exists() and not out.is_dir():
         where = "--out" if args.out is not None else f"{cfg.source}: [output] dir"
         raise _UsageError(f"{where} {str(out)!r} exists and is not a directory")
-    figures = cfg.output.figures and not args.no_figures
-
-    robot, stroke = build_robot(cfg), build_stroke(cfg)
-    result = vswim.simulate(
-        robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
-    )
-    asymptotic, formula = _asymptotic_drift(cfg, robot, stroke)
-    drift = float(result.drift)
-    relative = (drift - asymptotic) / asymptotic if asymptotic != 0.0 else None
-    names = ["result.json", "result.npz", *(FIGURES if figures else ())]
-    payload = _result_json(cfg, args.config, robot, stroke, result, asymptotic, relative, formula)
-    payload["files"] = names
-    text = json.dumps(_finite_or_none(payload), indent=2, allow_nan=False) + "\n"
-    arrays = _result_arrays(cfg, robot, stroke, result)
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        write_atomic(out / "result.npz", _npz_bytes(arrays))
-        if figures:
-            write_figures(result, robot, out, subtitle=_describe(cfg, mathtext=True))
-        write_atomic(out / "result.json", text.encode())  # last: marks a complete run
-    except OSError as err:
-        return _fail(f"cannot write results to {str(out)!r}: {err}", EXIT_FAILURE)
-
-    _print_summary(cfg, args.config, result, asymptotic, relative, formula, out, names)
-    return EXIT_OK
+    return out
 
 
-def _asymptotic_drift(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> tuple[float, str]:
-    """Leading-order drift (units ``L omega``) for the configured robot, and its formula."""
-    eps, hydro = cfg.stroke.eps, cfg.model.hydro
+def _robot_entry(cfg: Config, robot: Robot) -> dict[str, Any]:
+    """The robot's parameters (those of ``robot``, which may be optimised), its drag radii
+    ``R_nu`` (units of ``R_char``) and physical radii ``a_nu = (2 delta / 3) R_nu`` (``L``)."""
+    entry: dict[str, Any] = dict(cfg.robot.to_dict())
     if isinstance(robot, VRobot):
-        value = analytic.drift(robot.Phi, robot.rho, robot.delta, eps, stroke, hydro)
-        formula = "V = 2 eps^2 delta U(Phi, rho) <l~ dphi~/dtau> (paper eq. V, coupling delta)"
-        if hydro != "paper":
-            formula += " x 1/2 for the physical Oseen coupling delta/2"
-    else:
-        value = analytic.linear_drift(robot.radii, robot.delta, eps, stroke, hydro)
-        formula = (
-            "V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 eps^2 delta <l~1 dl~2/dtau> "
-            "(Golestanian & Ajdari 2008, Oseen coupling delta/2)"
-        )
-        if hydro == "paper":
-            formula += " x 2 for the paper's coupling delta"
-    return float(value), formula
+        entry |= {"Phi": float(robot.Phi), "rho": float(robot.rho), "delta": float(robot.delta)}
+    entry["drag_radii"] = np.asarray(robot.drag_radii()).tolist()
+    entry["physical_radii"] = np.asarray(physical_radii(robot)).tolist()
+    return entry
 
 
-_ASCII = {"Phi": "Phi", "rho": "rho", "delta": "delta", "theta": "theta", "theta1": "theta1",
-          "eps": "eps"}  # fmt: skip
-_MATHTEXT = {"Phi": r"$\Phi$", "rho": r"$\rho$", "delta": r"$\delta$", "theta": r"$\theta$",
-             "theta1": r"$\theta_1$", "eps": r"$\varepsilon$"}  # fmt: skip
-
-
-def _describe(cfg: Config, *, mathtext: bool = False) -> str:
-    """One line describing the configured run (symbols in mathtext for figure titles)."""
-    sym = _MATHTEXT if mathtext else _ASCII
-    r, s, m = cfg.robot, cfg.stroke, cfg.model
-    if r.kind == "v":
-        robot = f"V-robot {sym['Phi']} = {r.Phi:.6g}, {sym['rho']} = {r.rho:.6g}"
-    else:
-        robot = f"linear robot, radii {', '.join(f'{a:.4g}' for a in r.radii or ())}"
-    robot += f", {sym['delta']} = {r.delta:.4g}"
-    if s.initial == "harmonic":
-        stroke = f"harmonic stroke {sym['theta']} = {s.theta:.6g}, {sym['theta1']} = {s.theta1:.4g}"
-    elif s.initial == "random":
-        stroke = f"random stroke (seed {s.seed})"
-    else:
-        stroke = "stroke from given coefficients"
-    return (
-        f"{robot}; {stroke}, K = {s.modes}, {sym['eps']} = {s.eps:.4g}; "
-        f"{m.hydro} hydrodynamics, {m.samples} samples"
-    )
-
-
-def _result_json(
-    cfg: Config,
-    config_path: str,
-    robot: Robot,
-    stroke: vswim.FourierStroke,
-    result: vswim.SwimResult,
-    asymptotic: float,
-    relative: float | None,
-    formula: str,
-) -> dict[str, Any]:
-    robot_entry: dict[str, Any] = dict(cfg.robot.to_dict())
-    robot_entry["drag_radii"] = np.asarray(robot.drag_radii()).tolist()
-    robot_entry["physical_radii"] = np.asarray(physical_radii(robot)).tolist()
+def _stroke_entry(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> dict[str, Any]:
     return {
-        "command": "evaluate",
-        "config_file": str(config_path),
+        "initial": cfg.stroke.initial,
+        "modes": stroke.modes,
+        "shape_names": list(type(robot).shape_names),
+        "cos": np.asarray(stroke.cos).tolist(),
+        "sin": np.asarray(stroke.sin).tolist(),
+    }
+
+
+def _period_entry(result: vswim.SwimResult) -> dict[str, Any]:
+    """Period means of one simulation (``L omega``, ``6 pi eta R_char L^2 omega^2``, ``L``)."""
+    return {
         "drift": float(result.drift),
         "power": float(result.power),
         "efficiency": float(result.efficiency),
-        "eps": cfg.stroke.eps,
-        "hydro": cfg.model.hydro,
-        "samples": cfg.model.samples,
+    }
+
+
+def _motion_entry(result: vswim.SwimResult) -> dict[str, Any]:
+    return {
         "displacement_per_period": np.asarray(result.displacement).tolist(),
         "rotation_per_period": float(result.rotation),
         "min_clearance": float(np.min(np.asarray(result.clearance))),
-        "robot": robot_entry,
-        "stroke": {
-            "initial": cfg.stroke.initial,
-            "modes": stroke.modes,
-            "shape_names": list(type(robot).shape_names),
-            "cos": np.asarray(stroke.cos).tolist(),
-            "sin": np.asarray(stroke.sin).tolist(),
-        },
-        "analytic": {"drift": asymptotic, "relative_difference": relative, "formula": formula},
-        "units": dict(_UNITS),
-        "versions": {"vswim": vswim.__version__, "jax": jax.__version__, "numpy": np.__version__},
-        "config": cfg.to_dict(),
+    }
+
+
+def _versions() -> dict[str, str]:
+    return {
+        "vswim": vswim.__version__,
+        "jax": jax.__version__,
+        "numpy": np.__version__,
+        "optax": optax.__version__,
     }
 
 
@@ -306,6 +352,10 @@ def _finite_or_none(value: Any) -> Any:
     if isinstance(value, list):
         return [_finite_or_none(v) for v in value]
     return value
+
+
+def _json_bytes(payload: Mapping[str, Any]) -> bytes:
+    return (json.dumps(_finite_or_none(dict(payload)), indent=2, allow_nan=False) + "\n").encode()
 
 
 def _result_arrays(
@@ -335,28 +385,515 @@ def _npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
     return buffer.getvalue()
 
 
-def _print_summary(
-    cfg: Config,
-    config_path: str,
-    result: vswim.SwimResult,
-    asymptotic: float,
-    relative: float | None,
-    formula: str,
+def _write_results(
     out: Path,
-    names: Sequence[str],
-) -> None:
+    payload: Mapping[str, Any],
+    arrays: Mapping[str, np.ndarray],
+    draw: Callable[[Path], None] | None,
+) -> int | None:
+    """Write result.npz, the figures (``draw(out)``) and, last, result.json (its presence
+    marks a complete run). Returns ``None``, or the exit status after reporting an OS error."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "result.npz", _npz_bytes(arrays))
+        if draw is not None:
+            draw(out)
+        write_atomic(out / "result.json", _json_bytes(payload))
+    except OSError as err:
+        return _fail(f"cannot write results to {str(out)!r}: {err}", EXIT_FAILURE)
+    return None
+
+
+_ASCII = {"Phi": "Phi", "rho": "rho", "delta": "delta", "theta": "theta", "theta1": "theta1",
+          "eps": "eps", "beta": "beta"}  # fmt: skip
+_MATHTEXT = {"Phi": r"$\Phi$", "rho": r"$\rho$", "delta": r"$\delta$", "theta": r"$\theta$",
+             "theta1": r"$\theta_1$", "eps": r"$\varepsilon$", "beta": r"$\beta$"}  # fmt: skip
+
+
+def _describe_robot(cfg: Config, robot: Robot, sym: Mapping[str, str]) -> str:
+    if isinstance(robot, VRobot):
+        text = (
+            f"V-robot {sym['Phi']} = {float(robot.Phi):.6g}, {sym['rho']} = {float(robot.rho):.6g}"
+        )
+    else:
+        text = f"linear robot, radii {', '.join(f'{a:.4g}' for a in cfg.robot.radii or ())}"
+    return text + f", {sym['delta']} = {cfg.robot.delta:.4g}"
+
+
+def _describe(cfg: Config, *, mathtext: bool = False) -> str:
+    """One line describing the configured run (symbols in mathtext for figure titles)."""
+    sym = _MATHTEXT if mathtext else _ASCII
+    s, m = cfg.stroke, cfg.model
+    if s.initial == "harmonic":
+        stroke = f"harmonic stroke {sym['theta']} = {s.theta:.6g}, {sym['theta1']} = {s.theta1:.4g}"
+    elif s.initial == "random":
+        stroke = f"random stroke (seed {s.seed})"
+    else:
+        stroke = "stroke from given coefficients"
+    return (
+        f"{_describe_robot(cfg, build_robot(cfg), sym)}; {stroke}, K = {s.modes}, "
+        f"{sym['eps']} = {s.eps:.4g}; {m.hydro} hydrodynamics, {m.samples} samples"
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# evaluate
+# --------------------------------------------------------------------------------------------
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    """``vswim evaluate``: validate the config, simulate one period of its initial stroke, and
+    write result.json, result.npz and the figures (drift in ``L omega``, power in
+    ``6 pi eta R_char L^2 omega^2``). Config errors propagate as :class:`ConfigError`."""
+    cfg = load_config(args.config)
+    out = _output_dir(args, cfg)
+    figures = cfg.output.figures and not args.no_figures
+
+    robot, stroke = build_robot(cfg), build_stroke(cfg)
+    result = vswim.simulate(
+        robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
+    )
+    asymptotic, formula = _asymptotic_drift(cfg, robot, stroke)
+    drift = float(result.drift)
+    relative = (drift - asymptotic) / asymptotic if asymptotic != 0.0 else None
+    names = ["result.json", "result.npz", *(FIGURES if figures else ())]
+    payload = {
+        "command": "evaluate",
+        "config_file": str(args.config),
+        **_period_entry(result),
+        "eps": cfg.stroke.eps,
+        "hydro": cfg.model.hydro,
+        "samples": cfg.model.samples,
+        **_motion_entry(result),
+        "robot": _robot_entry(cfg, robot),
+        "stroke": _stroke_entry(cfg, robot, stroke),
+        "analytic": {"drift": asymptotic, "relative_difference": relative, "formula": formula},
+        "units": dict(_UNITS),
+        "versions": _versions(),
+        "config": cfg.to_dict(),
+        "files": names,
+    }
+
+    def draw(directory: Path) -> None:
+        write_figures(result, robot, directory, subtitle=_describe(cfg, mathtext=True))
+
+    failed = _write_results(
+        out, payload, _result_arrays(cfg, robot, stroke, result), draw if figures else None
+    )
+    if failed is not None:
+        return failed
     rel = f"{relative:+.3e}" if relative is not None else "undefined (asymptotic drift is 0)"
-    lines = [
-        f"vswim evaluate {config_path}",
-        f"  run         {_describe(cfg)}",
+    print(
+        "\n".join(
+            [
+                f"vswim evaluate {args.config}",
+                f"  run         {_describe(cfg)}",
+                *_period_lines(result),
+                f"  asymptotic  V0 = {asymptotic:.6e} L omega, relative difference "
+                f"(V - V0)/V0 = {rel}",
+                f"              from {formula}",
+                f"  wrote       {out}/: {', '.join(names)}",
+            ]
+        )
+    )
+    return EXIT_OK
+
+
+def _period_lines(result: vswim.SwimResult) -> list[str]:
+    return [
         f"  drift       V = {float(result.drift):.6e} L omega",
-        f"  asymptotic  V0 = {asymptotic:.6e} L omega, relative difference (V - V0)/V0 = {rel}",
-        f"              from {formula}",
         f"  power       P = {float(result.power):.6e} (6 pi eta R_char L^2 omega^2)",
         f"  efficiency  E = 3 V^2 / P = {float(result.efficiency):.6e}",
-        f"  wrote       {out}/: {', '.join(names)}",
     ]
+
+
+def _asymptotic_drift(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> tuple[float, str]:
+    """Leading-order drift (units ``L omega``) for the configured robot, and its formula."""
+    eps, hydro = cfg.stroke.eps, cfg.model.hydro
+    if isinstance(robot, VRobot):
+        value = analytic.drift(robot.Phi, robot.rho, robot.delta, eps, stroke, hydro)
+        formula = "V = 2 eps^2 delta U(Phi, rho) <l~ dphi~/dtau> (paper eq. V, coupling delta)"
+        if hydro != "paper":
+            formula += " x 1/2 for the physical Oseen coupling delta/2"
+    else:
+        value = analytic.linear_drift(robot.radii, robot.delta, eps, stroke, hydro)
+        formula = (
+            "V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 eps^2 delta <l~1 dl~2/dtau> "
+            "(Golestanian & Ajdari 2008, Oseen coupling delta/2)"
+        )
+        if hydro == "paper":
+            formula += " x 2 for the paper's coupling delta"
+    return float(value), formula
+
+
+# --------------------------------------------------------------------------------------------
+# run
+# --------------------------------------------------------------------------------------------
+
+#: The objective in natural units, by kind: symbol (ASCII, mathtext) and the unit's formula.
+_OBJECTIVE_SYMBOLS = {
+    "drift": ("V / (eps^2 delta)", r"$V / (\varepsilon^2\delta)$", "eps^2 delta"),
+    "reverse": ("V / (eps^2 delta)", r"$V / (\varepsilon^2\delta)$", "eps^2 delta"),
+    "efficiency": ("E / (eps^2 delta^2)", r"$E / (\varepsilon^2\delta^2)$", "eps^2 delta^2"),
+}
+
+
+def _with_overrides(cfg: Config, args: argparse.Namespace) -> Config:
+    """``cfg`` with ``--steps`` and ``--starts`` applied to ``[optimiser]``."""
+    changes = {k: getattr(args, k) for k in ("steps", "starts") if getattr(args, k) is not None}
+    if not changes:
+        return cfg
+    return dataclasses.replace(cfg, optimiser=dataclasses.replace(cfg.optimiser, **changes))
+
+
+def _starting_points(
+    cfg: Config, problem: objectives.Problem
+) -> tuple[dict[str, jax.Array], list[str]]:
+    """Start 0 from the ``[stroke]`` initial stroke (and the configured geometry), starts
+    ``1..B-1`` random over the feasible box (``jax.random.key([stroke] seed)``); leading axis
+    ``B``. Also a short description of each start."""
+    starts = cfg.optimiser.starts
+    first = objectives.initial_parameters(problem, build_stroke(cfg))
+    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], first)
+    if starts > 1:
+        rest = objectives.random_parameters(problem, jax.random.key(cfg.stroke.seed), starts - 1)
+        params = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b], axis=0), params, rest)
+    return params, ["configured"] + ["random"] * (starts - 1)
+
+
+def _objective_of_loss(kind: str, loss: np.ndarray) -> np.ndarray:
+    """The scaled objective from the scaled loss (the loss is ``-V``, ``+V`` or ``-E``)."""
+    return np.asarray(loss) if kind == "reverse" else -np.asarray(loss)
+
+
+class _Progress:
+    """A tqdm bar on stderr (quiet unless stderr is a terminal), advanced once per step."""
+
+    def __init__(self, kind: str, steps: int, starts: int) -> None:
+        self.kind, self.starts = kind, starts
+        self.symbol = _OBJECTIVE_SYMBOLS[kind][0]
+        self.bar = tqdm(
+            total=steps, desc="optimising", unit="step", file=sys.stderr, disable=None,
+            dynamic_ncols=True,
+        )  # fmt: skip
+
+    def __call__(self, report: StepReport) -> None:
+        best = float(_objective_of_loss(self.kind, np.asarray(report.best)))
+        active = int(np.sum(report.active))
+        self.bar.set_postfix_str(
+            f"best {self.symbol} = {best:.8g}, {active}/{self.starts} starts running",
+            refresh=False,
+        )
+        self.bar.update(1)
+
+    def close(self) -> None:
+        """End the bar; when every start stopped early, at 100% of the steps taken."""
+        if self.bar.n < (self.bar.total or 0):
+            self.bar.total = self.bar.n
+            self.bar.refresh()
+        self.bar.close()
+
+
+def _concrete(robot: Robot, stroke: vswim.FourierStroke) -> tuple[Robot, vswim.FourierStroke]:
+    """The decoded robot and stroke as plain float64 values (what result.json holds)."""
+    if isinstance(robot, VRobot):
+        robot = VRobot(Phi=float(robot.Phi), rho=float(robot.rho), delta=float(robot.delta))
+    else:
+        robot = LinearRobot(delta=float(robot.delta), radii=np.asarray(robot.radii, dtype=float))
+    stroke = vswim.FourierStroke(
+        cos=np.asarray(stroke.cos, dtype=float), sin=np.asarray(stroke.sin, dtype=float)
+    )
+    return robot, stroke
+
+
+def _mode_one(stroke: vswim.FourierStroke) -> dict[str, Any]:
+    """Phase lag and amplitudes of mode 1: ``q~_i = a_i cos(tau + phase_i)``, ``theta`` the lag
+    of the second coordinate behind the first in ``[0, 2 pi)``, ``beta = atan2(a_2, a_1)``."""
+    c, s = np.asarray(stroke.cos)[:, 0], np.asarray(stroke.sin)[:, 0]
+    phases = np.angle(c - 1j * s)
+    theta = float(np.mod(phases[0] - phases[1], 2.0 * np.pi))
+    amplitudes = np.hypot(c, s)
+    return {
+        "theta": theta,
+        "amplitudes": amplitudes.tolist(),
+        "beta": float(np.arctan2(amplitudes[1], amplitudes[0])),
+    }
+
+
+def _history_entry(kind: str, opt: OptimisationResult, origins: Sequence[str]) -> dict[str, Any]:
+    """Per step: the best scaled objective over the starts that did not fail, and the
+    gradient norm of the start that is best at that step; per start: the full curves, the final
+    value and the flags."""
+    objective = _objective_of_loss(kind, opt.loss_history)
+    loss = np.where(opt.failed[None, :], np.inf, np.asarray(opt.loss_history))
+    loss = np.where(np.isfinite(loss), loss, np.inf)
+    leader = np.argmin(loss, axis=1)
+    rows = np.arange(loss.shape[0])
+    final = _objective_of_loss(kind, np.asarray(opt.evaluation.loss))
+    return {
+        "steps_taken": int(opt.steps_taken),
+        "best_start": int(opt.best),
+        "best_scaled_value": objective[rows, leader].tolist(),
+        "best_grad_norm": np.asarray(opt.grad_norm_history)[rows, leader].tolist(),
+        "starts": [
+            {
+                "origin": origins[b],
+                "final_scaled_value": float(final[b]),
+                "converged": bool(opt.converged[b]),
+                "failed": bool(opt.failed[b]),
+            }
+            for b in range(len(origins))
+        ],
+        "scaled_value_per_start": objective.tolist(),
+        "grad_norm_per_start": np.asarray(opt.grad_norm_history).tolist(),
+    }
+
+
+def _analytic_entry(
+    problem: objectives.Problem, robot: Robot, value: float, mode_one: Mapping[str, Any] | None
+) -> dict[str, Any] | None:
+    """The small-amplitude optimum at the returned geometry
+    (:func:`vswim.objectives.asymptotic_reference`), and how far the result is from it."""
+    ref = objectives.asymptotic_reference(problem, robot)
+    if ref is None:
+        return None
+    entry = dict(ref)
+    entry["relative_difference"] = (value - ref["value"]) / ref["value"] if ref["value"] else None
+    for key in ("theta", "beta"):
+        if key in ref and mode_one is not None and problem.stroke in ("phase", "harmonic"):
+            entry[f"{key}_shift"] = mode_one[key] - ref[key]
+    return entry
+
+
+def _expect_entry(
+    cfg: Config,
+    robot: Robot,
+    scaled: float,
+    mode_one: Mapping[str, Any] | None,
+    analytic_entry: Mapping[str, Any] | None,
+) -> dict[str, dict[str, Any]]:
+    """Each ``[expect]`` check: expected value, tolerance, what was found, and whether
+    ``|got - expected| <= atol`` (``analytic_relative``: ``got = |value/analytic - 1| <= atol``)."""
+    got: dict[str, float | None] = {"scaled_value": scaled}
+    if isinstance(robot, VRobot):
+        got |= {"Phi": float(robot.Phi), "rho": float(robot.rho)}
+    if mode_one is not None:
+        got["theta"] = mode_one["theta"]
+    relative = analytic_entry.get("relative_difference") if analytic_entry else None
+    got["analytic_relative"] = abs(relative) if relative is not None else None
+    checks = {}
+    for key, expected, atol in cfg.expect.items():
+        value = got.get(key)
+        if value is None:
+            ok = False
+        elif key == "analytic_relative":
+            ok = value <= atol
+        else:
+            ok = abs(value - expected) <= atol
+        checks[key] = {"expected": expected, "atol": atol, "got": value, "ok": bool(ok)}
+    return checks
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``vswim run``: validate the config, optimise from all starts at once, re-simulate the
+    best robot and stroke with :func:`vswim.simulate`, check ``[expect]``, and write
+    result.json, result.npz and the figures. Config errors propagate as :class:`ConfigError`."""
+    cfg = _with_overrides(load_config(args.config), args)
+    out = _output_dir(args, cfg)
+    figures = cfg.output.figures and not args.no_figures
+    problem, optimiser = build_problem(cfg), build_optimiser(cfg)
+    kind = problem.objective
+    params, origins = _starting_points(cfg, problem)
+
+    progress = _Progress(kind, optimiser.steps, cfg.optimiser.starts)
+    try:
+        opt = optimise(problem, params, optimiser, progress=progress)
+    except FloatingPointError as err:
+        return _fail(str(err), EXIT_FAILURE)
+    finally:
+        progress.close()
+
+    robot, stroke = _concrete(*objectives.decode(problem, opt.best_params))
+    try:
+        result = vswim.simulate(
+            robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
+        )
+    except (ValueError, FloatingPointError) as err:  # StrokeInfeasibleError is a ValueError
+        return _fail(f"the optimised stroke does not simulate: {err}", EXIT_FAILURE)
+    value = float(result.efficiency if kind == "efficiency" else result.drift)
+    scale = float(problem.scale)
+    scaled = value / scale
+    mode_one = _mode_one(stroke) if problem.stroke in ("phase", "harmonic") else None
+    analytic_entry = _analytic_entry(problem, robot, value, mode_one)
+    checks = _expect_entry(cfg, robot, scaled, mode_one, analytic_entry)
+    names = ["result.json", "result.npz", *((*FIGURES, CONVERGENCE) if figures else ())]
+
+    stroke_entry = _stroke_entry(cfg, robot, stroke) | {"family": problem.stroke}
+    if mode_one is not None:
+        stroke_entry |= mode_one
+    budget_value = None
+    if problem.stroke == "harmonic" or problem.budget is not None:
+        budget_value = float(problem.budget_value)
+    payload = {
+        "command": "run",
+        "config_file": str(args.config),
+        "overrides": {"steps": args.steps, "starts": args.starts},
+        "objective": {
+            "kind": kind,
+            "stroke": problem.stroke,
+            "budget": problem.budget,
+            "budget_value": budget_value,
+            "geometry": list(problem.geometry),
+            "modes": problem.modes if problem.stroke == "fourier" else 1,
+            "scale": scale,
+            "scale_formula": _OBJECTIVE_SYMBOLS[kind][2],
+            "seed": cfg.stroke.seed,
+            "starts": cfg.optimiser.starts,
+        },
+        "value": value,
+        "scaled_value": scaled,
+        **_period_entry(result),
+        "eps": cfg.stroke.eps,
+        "hydro": cfg.model.hydro,
+        "samples": cfg.model.samples,
+        **_motion_entry(result),
+        "robot": _robot_entry(cfg, robot) | {"optimised": list(problem.geometry)},
+        "stroke": stroke_entry,
+        "history": _history_entry(kind, opt, origins),
+        "analytic": analytic_entry,
+        "expect": checks,
+        "units": dict(_UNITS),
+        "versions": _versions(),
+        "config": cfg.to_dict(),
+        "files": names,
+    }
+    arrays = _result_arrays(cfg, robot, stroke, result)
+    arrays |= {
+        "loss_history": np.asarray(opt.loss_history),
+        "grad_norm_history": np.asarray(opt.grad_norm_history),
+    }
+    subtitle = _describe_run(cfg, problem, robot, mode_one, mathtext=True)
+
+    def draw(directory: Path) -> None:
+        write_figures(result, robot, directory, subtitle=subtitle)
+        plot_convergence(
+            _objective_of_loss(kind, opt.loss_history),
+            np.asarray(opt.grad_norm_history),
+            directory / CONVERGENCE,
+            best=opt.best,
+            converged=np.asarray(opt.converged),
+            failed=np.asarray(opt.failed),
+            label=_OBJECTIVE_SYMBOLS[kind][1],
+            origins=origins,
+            subtitle=subtitle,
+        )
+
+    failed = _write_results(out, payload, arrays, draw if figures else None)
+    if failed is not None:
+        return failed
+    _print_run_summary(args.config, cfg, problem, payload, out)
+    return EXIT_OK
+
+
+def _describe_run(
+    cfg: Config,
+    problem: objectives.Problem,
+    robot: Robot,
+    mode_one: Mapping[str, Any] | None,
+    *,
+    mathtext: bool = False,
+) -> str:
+    """One line describing an optimised run: problem, result, model."""
+    sym = _MATHTEXT if mathtext else _ASCII
+    free = f" ({', '.join(sym[g] for g in problem.geometry)} optimised)" if problem.geometry else ""
+    if mode_one is not None:
+        stroke = f"{problem.stroke} stroke {sym['theta']} = {mode_one['theta']:.6g}"
+        if problem.stroke == "harmonic":
+            stroke += f", {sym['beta']} = {mode_one['beta']:.4g}"
+    elif problem.stroke == "fourier":
+        stroke = f"Fourier stroke, K = {problem.modes}, {problem.budget} budget"
+    else:
+        stroke = "fixed stroke"
+    return (
+        f"{cfg.objective.kind} optimum: {_describe_robot(cfg, robot, sym)}{free}; {stroke}, "
+        f"{sym['eps']} = {cfg.stroke.eps:.4g}; {cfg.model.hydro} hydrodynamics, "
+        f"{cfg.model.samples} samples"
+    )
+
+
+def _print_run_summary(
+    config_path: str,
+    cfg: Config,
+    problem: objectives.Problem,
+    payload: Mapping[str, Any],
+    out: Path,
+) -> None:
+    kind = problem.objective
+    symbol, _, unit = _OBJECTIVE_SYMBOLS[kind]
+    history = payload["history"]
+    starts = history["starts"]
+    n_conv = sum(s["converged"] for s in starts)
+    n_fail = sum(s["failed"] for s in starts)
+    robot = payload["robot"]
+    lines = [
+        f"vswim run {config_path}",
+        f"  problem     {kind} over a {problem.stroke} stroke"
+        + (
+            f", {problem.budget} budget {payload['objective']['budget_value']:.6g}"
+            if problem.budget
+            else ""
+        )
+        + (f", geometry {', '.join(problem.geometry)} free" if problem.geometry else ""),
+        f"  optimiser   {cfg.optimiser.name}, {len(starts)} start(s): {n_conv} converged, "
+        f"{n_fail} failed, {history['steps_taken']} steps; best is start {history['best_start']}",
+        f"  result      {symbol} = {payload['scaled_value']:.7g}  (unit {unit} = "
+        f"{payload['objective']['scale']:.4g})",
+    ]
+    if robot["kind"] == "v":
+        lines.append(f"  robot       Phi = {robot['Phi']:.7g}, rho = {robot['rho']:.7g}")
+    stroke = payload["stroke"]
+    if "theta" in stroke:
+        lines.append(
+            f"  stroke      theta = {stroke['theta']:.9g}, amplitudes "
+            f"{stroke['amplitudes'][0]:.6g}, {stroke['amplitudes'][1]:.6g}"
+        )
+    lines += [
+        f"  drift       V = {payload['drift']:.6e} L omega",
+        f"  power       P = {payload['power']:.6e} (6 pi eta R_char L^2 omega^2)",
+        f"  efficiency  E = 3 V^2 / P = {payload['efficiency']:.6e}",
+    ]
+    ref = payload["analytic"]
+    if ref is not None:
+        rel = ref["relative_difference"]
+        rel_text = f"{rel:+.3e}" if rel is not None else "undefined"
+        lines.append(
+            f"  analytic    {ref['value'] / payload['objective']['scale']:.7g} ({ref['formula']}); "
+            f"relative difference {rel_text}"
+        )
+        if "theta_shift" in ref:
+            lines.append(
+                f"              theta - theta_analytic = {ref['theta_shift']:+.3e} rad "
+                f"(analytic theta = {ref['theta']:.9g})"
+            )
+    for key, check in payload["expect"].items():
+        got = check["got"]
+        got_text = f"{got:.7g}" if got is not None else "unavailable"
+        verdict = "ok" if check["ok"] else "FAILED"
+        target = (
+            f"<= {check['atol']:.3g}"
+            if key == "analytic_relative"
+            else f"{check['expected']:.7g} +- {check['atol']:.3g}"
+        )
+        lines.append(f"  expect      {key}: {got_text}, expected {target}: {verdict}")
+    lines.append(f"  wrote       {out}/: {', '.join(payload['files'])}")
     print("\n".join(lines))
+    for key, check in payload["expect"].items():
+        if not check["ok"]:
+            print(
+                f"vswim: FAILED expectation [expect] {key}: got {check['got']}, expected "
+                f"{check['expected']} within {check['atol']}",
+                file=sys.stderr,
+            )
 
 
 if __name__ == "__main__":  # pragma: no cover

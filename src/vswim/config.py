@@ -21,13 +21,34 @@ key is optional and has the default below; anything else is an error. Sections a
     * ``"random"``: ``z = numpy.random.default_rng(seed).standard_normal((2, 2, K))``,
       ``cos = z[0]``, ``sin = z[1]``, then each row ``i`` (shape coordinate) is divided by its
       root mean square over a period, ``sqrt((1/2) sum_k (cos[i,k]^2 + sin[i,k]^2))``, so that
-      ``<q~_i^2> = 1`` (``seed`` default 0). Note that the harmonic stroke's rows have RMS
-      ``1/sqrt(2)``;
+      ``<q~_i^2> = 1``. Note that the harmonic stroke's rows have RMS ``1/sqrt(2)``;
     * ``"coefficients"``: ``cos`` and ``sin`` given as 2 x K arrays (row 0: first shape
       coordinate, ``l`` or ``l1``; row 1: second, ``phi`` or ``l2``; column ``k-1``: mode ``k``).
+
+    ``seed`` (default 0, in ``[0, 2^63)``): seed of the random initial stroke and of the random
+    starting points ``1..`` of ``vswim run`` (``jax.random.key(seed)``).
 ``[model]``
     ``hydro``: hydrodynamic model, one of :data:`vswim.MODELS` (default ``"rpy"``, the physical
     one). ``samples``: uniform phases per period (default 256).
+``[objective]`` (used by ``vswim run``; see :class:`ObjectiveConfig`, DESIGN.md §4)
+    ``kind``: ``"drift"`` (default), ``"reverse"`` or ``"efficiency"``. ``stroke``:
+    ``"phase"`` (default; the paper's unit-amplitude harmonic stroke, ``theta`` free),
+    ``"harmonic"`` (also the amplitude split free), ``"fourier"`` (all ``4 K`` coefficients,
+    ``K`` = ``[stroke] modes``) or ``"fixed"`` (the initial stroke; geometry only).
+    ``budget``: ``"power"`` or ``"amplitude"`` (required for ``"fourier"`` only; an amplitude
+    budget is refused for drift, where it is ill posed). ``amplitude``: coefficient norm ``A``
+    (``"harmonic"``, or ``"fourier"`` with the amplitude budget; default: the initial
+    stroke's). ``power``: mean power ``P0`` (the power budget; default: the initial stroke's).
+    ``geometry``: array from ``"Phi"``, ``"rho"`` (default ``[]``); ``Phi_bounds`` (default
+    ``[pi/6, 5 pi/6]``) and ``rho_bounds`` (default ``[0.01, 100]``) where they apply.
+``[optimiser]`` (see :class:`OptimiserConfig`)
+    ``name``: ``"lbfgs"`` (default) or ``"adam"``; ``learning_rate`` (Adam only, default
+    0.05); ``memory`` (L-BFGS only, default 10); ``steps`` (default 200); ``tolerance`` on the
+    gradient norm of the scaled objective (default ``1e-9``); ``rtol`` (default ``1e-13``) and
+    ``patience`` (default 5) on its relative change; ``starts`` (default 1).
+``[expect]`` (optional, see :class:`ExpectConfig`)
+    Reference values ``[value, atol]`` that a run is checked against: ``Phi``, ``rho``,
+    ``theta``, ``scaled_value``, and ``analytic_relative = [0, atol]``.
 ``[output]``
     ``dir``: directory for the results, relative to the working directory (default
     ``"results"``). ``figures``: whether to draw the PNG figures (default ``true``).
@@ -37,8 +58,11 @@ are not numbers; an integer is accepted where a float is expected but not the re
 must be finite. Ranges of physical parameters are those of the library's own constructors and of
 :func:`vswim.simulate`, which are run during validation, so that no range is re-typed here; the
 configured stroke is simulated once with the configured number of samples to check that no
-sphere overlaps another and no arm length reaches zero. Every failure raises :class:`ConfigError`
-with one line naming the file, section, key and what is allowed.
+sphere overlaps another and no arm length reaches zero; the optimisation problem is built with
+:class:`vswim.objectives.Problem`, which refuses ill-posed combinations. Defaults that depend on
+other sections (``[objective] amplitude`` and ``power``) are filled in, so that the echoed config
+(:meth:`Config.to_dict`) states them. Every failure raises :class:`ConfigError` with one line
+naming the file, section, key and what is allowed.
 
 To add a section: write a frozen dataclass with ``KEYS``, ``from_table`` and ``to_dict`` like
 those below, add it as a field of :class:`Config` and to :data:`SECTIONS`, and put checks that
@@ -60,19 +84,35 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from vswim.analytic import RHO_MAX_DRIFT
-from vswim.dynamics import StrokeInfeasibleError, simulate
+from vswim.dynamics import StrokeInfeasibleError, SwimResult, simulate
 from vswim.geometry import LinearRobot, VRobot
 from vswim.hydrodynamics import MODELS, check_model
+from vswim.objectives import (
+    BUDGETS,
+    GEOMETRY,
+    OBJECTIVES,
+    STROKES,
+    Problem,
+    asymptotic_reference,
+    coefficient_norm,
+    initial_parameters,
+)
+from vswim.optimise import OPTIMISERS, Optimiser
 from vswim.stroke import FourierStroke, harmonic_stroke
 
 __all__ = [
     "SECTIONS",
     "Config",
     "ConfigError",
+    "ExpectConfig",
     "ModelConfig",
+    "ObjectiveConfig",
+    "OptimiserConfig",
     "OutputConfig",
     "RobotConfig",
     "StrokeConfig",
+    "build_optimiser",
+    "build_problem",
     "build_robot",
     "build_stroke",
     "load_config",
@@ -218,6 +258,21 @@ class _Table:
             raise self.error(key, "must not be empty")
         return value
 
+    def get_strings(self, key: str, choices: tuple[str, ...]) -> tuple[str, ...]:
+        """A flat array of strings, each one of ``choices``."""
+        value = self.data[key]
+        allowed = ", ".join(json.dumps(c) for c in choices)
+        if not isinstance(value, list):
+            raise self.error(key, f"must be an array of strings from {allowed}")
+        for item in value:
+            if not isinstance(item, str):
+                raise self.error(key, f"must be an array of strings, found {_describe(item)}")
+            if item not in choices:
+                match = _closest(item, choices)
+                hint = f"; did you mean {json.dumps(match)}?" if match else ""
+                raise self.error(key, f"{json.dumps(item)} is not one of {allowed}{hint}")
+        return tuple(value)
+
     def get_floats(self, key: str) -> tuple[float, ...]:
         """A flat array of finite real numbers."""
         value = self.data[key]
@@ -339,7 +394,8 @@ class StrokeConfig:
         modes: number of Fourier modes ``K``.
         initial: ``"harmonic"``, ``"random"`` or ``"coefficients"``.
         theta, theta1: phase lag and first phase of the harmonic stroke, radians (harmonic).
-        seed: seed of ``numpy.random.default_rng`` (random).
+        seed: seed of ``numpy.random.default_rng`` (random initial stroke) and of
+            ``jax.random.key`` (the random starting points of ``vswim run``).
         cos, sin: 2 x K coefficients of ``cos(k tau)`` and ``sin(k tau)`` (coefficients).
     """
 
@@ -348,7 +404,7 @@ class StrokeConfig:
     initial: str = "harmonic"
     theta: float | None = math.pi / 2
     theta1: float | None = 0.0
-    seed: int | None = None
+    seed: int = 0
     cos: tuple[tuple[float, ...], ...] | None = None
     sin: tuple[tuple[float, ...], ...] | None = None
 
@@ -363,7 +419,7 @@ class StrokeConfig:
         "sin",
     )
     _ONLY: ClassVar[dict[str, str]] = {
-        "theta": "harmonic", "theta1": "harmonic", "seed": "random",
+        "theta": "harmonic", "theta1": "harmonic",
         "cos": "coefficients", "sin": "coefficients",
     }  # fmt: skip
 
@@ -378,6 +434,9 @@ class StrokeConfig:
             if only != initial:
                 t.forbid(key, f"applies only to initial = {json.dumps(only)}")
         modes = t.get_int("modes", cls.modes)
+        seed = t.get_int("seed", cls.seed)
+        if not 0 <= seed < 2**63:
+            raise t.error("seed", "must be an integer in [0, 2^63) (numpy and JAX random seeds)")
         if initial == "coefficients":
             for key in ("cos", "sin"):
                 if key not in t.data:
@@ -391,14 +450,12 @@ class StrokeConfig:
             k = len(cos[0])
             if "modes" in t.data and modes != k:
                 raise t.error("modes", f"must equal the number of columns of cos and sin, {k}")
-            return cls(eps, k, initial, None, None, None, cos, sin)
+            return cls(eps, k, initial, None, None, seed, cos, sin)
         empty = np.zeros((2, max(modes, 0)))
         t.library(lambda: FourierStroke(cos=empty, sin=empty), (), fallback="modes")
         if initial == "harmonic":
             theta, theta1 = t.get_float("theta", math.pi / 2), t.get_float("theta1", 0.0)
-            return cls(eps, modes, initial, theta, theta1)
-        seed = t.get_int("seed", 0)
-        t.library(lambda: np.random.default_rng(seed), (), fallback="seed")
+            return cls(eps, modes, initial, theta, theta1, seed)
         return cls(eps, modes, initial, None, None, seed)
 
     def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
@@ -417,12 +474,12 @@ class StrokeConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """The keys that apply to this initial stroke, as a TOML-able dict."""
-        out: dict[str, Any] = {"eps": self.eps, "modes": self.modes, "initial": self.initial}
+        out: dict[str, Any] = {
+            "eps": self.eps, "modes": self.modes, "initial": self.initial, "seed": self.seed,
+        }  # fmt: skip
         if self.initial == "harmonic":
             out |= {"theta": self.theta, "theta1": self.theta1}
-        elif self.initial == "random":
-            out["seed"] = self.seed
-        else:
+        elif self.initial == "coefficients":
             out |= {
                 "cos": [list(r) for r in self.cos or ()],
                 "sin": [list(r) for r in self.sin or ()],
@@ -488,6 +545,257 @@ class OutputConfig:
         return {"dir": self.dir, "figures": self.figures}
 
 
+def _bounds(t: _Table, key: str, default: tuple[float, float]) -> tuple[float, float]:
+    """A box ``[low, high]`` (two finite numbers; ``low < high`` is checked by the Problem)."""
+    if key not in t.data:
+        return default
+    values = t.get_floats(key)
+    if len(values) != 2:
+        raise t.error(key, f"must be [low, high], two numbers, got {len(values)}")
+    return values[0], values[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectiveConfig:
+    """``[objective]``: what ``vswim run`` optimises, over which stroke family, under which
+    budget (DESIGN.md §4; :class:`vswim.objectives.Problem` has the reasons).
+
+    Attributes:
+        kind: ``"drift"`` (maximise ``V``), ``"reverse"`` (minimise ``V``) or ``"efficiency"``
+            (maximise Lighthill's ``E = 3 V^2 / P``).
+        stroke: ``"fixed"`` (the ``[stroke]`` initial stroke; only the geometry is free),
+            ``"phase"`` (the paper's ``l~ = cos(tau)``, ``phi~ = cos(tau - theta)``, ``theta``
+            free), ``"harmonic"`` (also the amplitude split free at coefficient norm
+            ``amplitude``) or ``"fourier"`` (all ``4 K`` coefficients free, ``K`` =
+            ``[stroke] modes``).
+        budget: ``"amplitude"`` or ``"power"`` (``"fourier"`` only; ``None`` otherwise).
+        amplitude: L2 norm ``A = sqrt(sum C^2 + S^2)`` of all coefficients (``"harmonic"``, or
+            ``"fourier"`` with ``budget = "amplitude"``; ``None`` otherwise). Default: that of
+            the ``[stroke]`` initial stroke (``sqrt(2)`` for the paper's harmonic stroke).
+        power: mean power ``P0`` in ``6 pi eta R_char L^2 omega^2`` (``"fourier"`` with
+            ``budget = "power"``; ``None`` otherwise). Default: the initial stroke's.
+        geometry: the V-robot parameters optimised with the stroke, from ``("Phi", "rho")``.
+        Phi_bounds: box for ``Phi`` in radians when optimised (default ``[pi/6, 5 pi/6]``, the
+            paper's "secure" domain); ``None`` when ``Phi`` is not optimised.
+        rho_bounds: box for ``rho`` when optimised (default ``[0.01, 100]``); ``None``
+            otherwise.
+    """
+
+    kind: str = "drift"
+    stroke: str = "phase"
+    budget: str | None = None
+    amplitude: float | None = None
+    power: float | None = None
+    geometry: tuple[str, ...] = ()
+    Phi_bounds: tuple[float, float] | None = None
+    rho_bounds: tuple[float, float] | None = None
+
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "kind", "stroke", "budget", "amplitude", "power", "geometry", "Phi_bounds", "rho_bounds",
+    )  # fmt: skip
+    PHI_BOUNDS: ClassVar[tuple[float, float]] = (math.pi / 6, 5 * math.pi / 6)
+    RHO_BOUNDS: ClassVar[tuple[float, float]] = (0.01, 100.0)
+
+    @classmethod
+    def from_table(cls, t: _Table) -> ObjectiveConfig:
+        """Read ``[objective]``; combinations and ranges are checked by
+        :class:`vswim.objectives.Problem` in :func:`_validate` (defaults of ``amplitude`` and
+        ``power`` need the other sections and are filled in there)."""
+        t.check_keys(cls.KEYS)
+        kind = t.get_str("kind", cls.kind, OBJECTIVES)
+        stroke = t.get_str("stroke", cls.stroke, STROKES)
+        if stroke == "fourier":
+            if "budget" not in t.data:
+                raise t.error(
+                    "budget",
+                    'required when stroke = "fourier": "power" (a mean-power budget, for any '
+                    'kind) or "amplitude" (an L2 bound on the coefficients, efficiency only)',
+                )
+            budget: str | None = t.get_str("budget", "power", BUDGETS)
+        else:
+            t.forbid("budget", 'applies only to stroke = "fourier"')
+            budget = None
+        uses_amplitude = stroke == "harmonic" or budget == "amplitude"
+        if not uses_amplitude:
+            t.forbid(
+                "amplitude",
+                'applies only to stroke = "harmonic", or "fourier" with budget = "amplitude" '
+                '(the "phase" stroke has unit amplitudes)',
+            )
+        if budget != "power":
+            t.forbid("power", 'applies only to stroke = "fourier" with budget = "power"')
+        amplitude = t.get_float("amplitude", 0.0) if "amplitude" in t.data else None
+        power = t.get_float("power", 0.0) if "power" in t.data else None
+        geometry = t.get_strings("geometry", GEOMETRY) if "geometry" in t.data else ()
+        if len(set(geometry)) != len(geometry):
+            raise t.error("geometry", "lists a parameter twice")
+        bounds: dict[str, tuple[float, float] | None] = {}
+        for name, default in (("Phi", cls.PHI_BOUNDS), ("rho", cls.RHO_BOUNDS)):
+            key = f"{name}_bounds"
+            if name in geometry:
+                bounds[key] = _bounds(t, key, default)
+            else:
+                t.forbid(key, f'applies only when geometry includes "{name}"')
+                bounds[key] = None
+        return cls(kind, stroke, budget, amplitude, power, geometry, **bounds)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The keys that apply to this problem, as a TOML-able dict."""
+        out: dict[str, Any] = {"kind": self.kind, "stroke": self.stroke}
+        for key in ("budget", "amplitude", "power"):
+            if getattr(self, key) is not None:
+                out[key] = getattr(self, key)
+        out["geometry"] = list(self.geometry)
+        for key in ("Phi_bounds", "rho_bounds"):
+            if getattr(self, key) is not None:
+                out[key] = list(getattr(self, key))
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimiserConfig:
+    """``[optimiser]``: how ``vswim run`` optimises (:class:`vswim.optimise.Optimiser`).
+
+    Attributes:
+        name: ``"lbfgs"`` (optax L-BFGS with a zoom line search) or ``"adam"``.
+        learning_rate: Adam's step size (``"adam"`` only; default 0.05).
+        memory: L-BFGS history size (``"lbfgs"`` only; default 10).
+        steps: the most updates per start.
+        tolerance: a start stops when the gradient norm of the scaled objective (order one:
+            ``V / (eps^2 delta)`` or ``E / (eps^2 delta^2)``) is at most this.
+        rtol: ... or when the scaled objective changed by at most ``rtol`` relative over each
+            of the last ``patience`` steps.
+        patience: see ``rtol``.
+        starts: number of starting points optimised at once: the configured initial stroke,
+            then ``starts - 1`` random ones (seed ``[stroke] seed``).
+    """
+
+    name: str = "lbfgs"
+    learning_rate: float | None = None
+    memory: int | None = 10
+    steps: int = 200
+    tolerance: float = 1e-9
+    rtol: float = 1e-13
+    patience: int = 5
+    starts: int = 1
+
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "name", "learning_rate", "memory", "steps", "tolerance", "rtol", "patience", "starts",
+    )  # fmt: skip
+    #: Optimiser field -> config key, for translating the library's messages.
+    _FIELDS: ClassVar[dict[str, str]] = {
+        "name": "name", "learning_rate": "learning_rate", "memory": "memory", "steps": "steps",
+        "gtol": "tolerance", "rtol": "rtol", "patience": "patience",
+    }  # fmt: skip
+
+    @classmethod
+    def from_table(cls, t: _Table) -> OptimiserConfig:
+        """Read ``[optimiser]``; ranges are those of :class:`vswim.optimise.Optimiser`."""
+        t.check_keys(cls.KEYS)
+        name = t.get_str("name", cls.name, OPTIMISERS)
+        if name == "adam":
+            t.forbid("memory", 'applies only to name = "lbfgs"')
+            learning_rate, memory = t.get_float("learning_rate", 0.05), None
+        else:
+            t.forbid("learning_rate", 'applies only to name = "adam" (L-BFGS uses a line search)')
+            learning_rate, memory = None, t.get_int("memory", 10)
+        cfg = cls(
+            name,
+            learning_rate,
+            memory,
+            t.get_int("steps", cls.steps),
+            t.get_float("tolerance", cls.tolerance),
+            t.get_float("rtol", cls.rtol),
+            t.get_int("patience", cls.patience),
+            t.get_int("starts", cls.starts),
+        )
+        try:
+            cfg.optimiser()
+        except ValueError as err:
+            # "optimiser <field> must ...": name the config key, drop the prefix.
+            match = re.match(r"optimiser (\w+) (.*)", _one_line(str(err)))
+            key = cls._FIELDS.get(match.group(1)) if match else None
+            reason = match.group(2) if match and key else _one_line(str(err))
+            raise t.error(key, re.sub(r", got [^;]*$", "", reason)) from err
+        if cfg.starts < 1:
+            raise t.error("starts", "must be an integer >= 1")
+        return cfg
+
+    def optimiser(self) -> Optimiser:
+        """The :class:`vswim.optimise.Optimiser` these settings describe."""
+        extra: dict[str, Any] = {}
+        if self.learning_rate is not None:
+            extra["learning_rate"] = self.learning_rate
+        if self.memory is not None:
+            extra["memory"] = self.memory
+        return Optimiser(
+            name=self.name,
+            steps=self.steps,
+            gtol=self.tolerance,
+            rtol=self.rtol,
+            patience=self.patience,
+            **extra,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The keys that apply to this optimiser, as a TOML-able dict."""
+        return {k: getattr(self, k) for k in self.KEYS if getattr(self, k) is not None}
+
+
+@dataclasses.dataclass(frozen=True)
+class ExpectConfig:
+    """``[expect]``: reference values a ``vswim run`` must meet (published targets, not our own
+    output). Each given key is ``[value, atol]``; ``None`` where not given.
+
+    Attributes:
+        Phi, rho: the optimised (or configured) geometry: ``|got - value| <= atol``.
+        theta: the optimised phase lag of mode 1, radians (``"phase"``, ``"harmonic"``).
+        scaled_value: the objective in natural units, ``V / (eps^2 delta)`` (drift, reverse)
+            or ``E / (eps^2 delta^2)`` (efficiency).
+        analytic_relative: ``|value / analytic - 1| <= atol`` against the small-amplitude
+            reference :func:`vswim.objectives.asymptotic_reference`; the first entry is unused
+            and must be 0.
+    """
+
+    Phi: tuple[float, float] | None = None
+    rho: tuple[float, float] | None = None
+    theta: tuple[float, float] | None = None
+    scaled_value: tuple[float, float] | None = None
+    analytic_relative: tuple[float, float] | None = None
+
+    KEYS: ClassVar[tuple[str, ...]] = ("Phi", "rho", "theta", "scaled_value", "analytic_relative")
+
+    @classmethod
+    def from_table(cls, t: _Table) -> ExpectConfig:
+        """Read ``[expect]``; which keys apply to the problem is checked in :func:`_validate`."""
+        t.check_keys(cls.KEYS)
+        found: dict[str, tuple[float, float]] = {}
+        for key in cls.KEYS:
+            if key not in t.data:
+                continue
+            values = t.get_floats(key)
+            if len(values) != 2:
+                raise t.error(key, "must be [value, atol], two numbers")
+            if values[1] < 0:
+                raise t.error(key, "the tolerance atol (second entry) must be >= 0")
+            if key == "analytic_relative" and values[0] != 0:
+                raise t.error(
+                    key,
+                    "the first entry is unused and must be 0; the check is "
+                    "|value / analytic - 1| <= atol (second entry)",
+                )
+            found[key] = (values[0], values[1])
+        return cls(**found)
+
+    def items(self) -> list[tuple[str, float, float]]:
+        """``(key, value, atol)`` of every given key, in :attr:`KEYS` order."""
+        return [(k, *getattr(self, k)) for k in self.KEYS if getattr(self, k) is not None]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The given keys, as a TOML-able dict."""
+        return {k: [v, a] for k, v, a in self.items()}
+
+
 @dataclasses.dataclass(frozen=True)
 class Config:
     """A validated config file: one attribute per section (see :data:`SECTIONS`).
@@ -498,6 +806,9 @@ class Config:
     robot: RobotConfig = RobotConfig()
     stroke: StrokeConfig = StrokeConfig()
     model: ModelConfig = ModelConfig()
+    objective: ObjectiveConfig = ObjectiveConfig()
+    optimiser: OptimiserConfig = OptimiserConfig()
+    expect: ExpectConfig = ExpectConfig()
     output: OutputConfig = OutputConfig()
     source: str = dataclasses.field(default="<config>", compare=False)
 
@@ -514,6 +825,9 @@ SECTIONS: dict[str, Any] = {
     "robot": RobotConfig,
     "stroke": StrokeConfig,
     "model": ModelConfig,
+    "objective": ObjectiveConfig,
+    "optimiser": OptimiserConfig,
+    "expect": ExpectConfig,
     "output": OutputConfig,
 }
 
@@ -541,27 +855,81 @@ def build_stroke(cfg: Config) -> FourierStroke:
     return FourierStroke(cos=cos, sin=sin)
 
 
+def _simulate_initial(cfg: Config) -> SwimResult:
+    """One period of the configured robot running the initial stroke (checks included)."""
+    return simulate(
+        build_robot(cfg),
+        build_stroke(cfg),
+        eps=cfg.stroke.eps,
+        hydro=cfg.model.hydro,
+        samples=cfg.model.samples,
+    )
+
+
+def _budget_value(cfg: Config, initial_power: Callable[[], float]) -> float:
+    """The budget of the configured problem: ``[objective] power`` or ``amplitude``, or their
+    defaults (the initial stroke's mean power, or its coefficient norm ``A``; ``A`` also for
+    the strokes without a budget, where the Problem does not use it)."""
+    o = cfg.objective
+    if o.budget == "power":
+        return o.power if o.power is not None else initial_power()
+    if o.amplitude is not None:
+        return o.amplitude
+    return float(coefficient_norm(build_stroke(cfg)))
+
+
+def build_problem(cfg: Config) -> Problem:
+    """The :class:`vswim.objectives.Problem` of ``[objective]`` for the configured robot,
+    initial stroke (``[stroke]``, whose mode count ``K`` a Fourier stroke keeps) and model.
+
+    Raises:
+        ValueError: the combination is ill posed or out of range (:func:`parse_config`
+            reports it as a :class:`ConfigError` naming the key).
+    """
+    o = cfg.objective
+    return Problem(
+        robot=build_robot(cfg),
+        eps=cfg.stroke.eps,
+        fixed_stroke=build_stroke(cfg),
+        budget_value=_budget_value(cfg, lambda: float(_simulate_initial(cfg).power)),
+        Phi_bounds=np.array(o.Phi_bounds or ObjectiveConfig.PHI_BOUNDS, dtype=float),
+        rho_bounds=np.array(o.rho_bounds or ObjectiveConfig.RHO_BOUNDS, dtype=float),
+        objective=o.kind,
+        stroke=o.stroke,
+        budget=o.budget,
+        geometry=o.geometry,
+        modes=cfg.stroke.modes,
+        hydro=cfg.model.hydro,
+        samples=cfg.model.samples,
+    )
+
+
+def build_optimiser(cfg: Config) -> Optimiser:
+    """The :class:`vswim.optimise.Optimiser` of ``[optimiser]`` (``starts`` is not part of it:
+    it is the number of starting points passed to :func:`vswim.optimise.optimise`)."""
+    return cfg.optimiser.optimiser()
+
+
 # --------------------------------------------------------------------------------------------
 # Loading
 # --------------------------------------------------------------------------------------------
 
 
-def _validate(cfg: Config, tables: Mapping[str, _Table]) -> None:
-    """Checks across sections: run :func:`vswim.simulate` once on the configured stroke.
+def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
+    """Checks across sections; returns ``cfg`` with the budget defaults filled in.
 
-    This applies simulate's own checks of ``eps``, ``samples`` (at least ``2 K + 1``) and
-    ``hydro``, and its feasibility check at every one of the configured samples: sphere surfaces
-    must not touch (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive.
+    1. Run :func:`vswim.simulate` once on the configured stroke. This applies simulate's own
+       checks of ``eps``, ``samples`` (at least ``2 K + 1``) and ``hydro``, and its
+       feasibility check at every one of the configured samples: sphere surfaces must not touch
+       (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive.
+    2. Fill in ``[objective] amplitude`` / ``power`` from the initial stroke where they apply
+       and are not given, build the :class:`vswim.objectives.Problem` (which refuses ill-posed
+       combinations) and its starting point from the initial stroke.
+    3. Check that each ``[expect]`` key applies to the problem.
     """
     stroke_t, model_t = tables["stroke"], tables["model"]
     try:
-        simulate(
-            build_robot(cfg),
-            build_stroke(cfg),
-            eps=cfg.stroke.eps,
-            hydro=cfg.model.hydro,
-            samples=cfg.model.samples,
-        )
+        initial = _simulate_initial(cfg)
     except StrokeInfeasibleError as err:
         raise stroke_t.error(
             None,
@@ -571,6 +939,78 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> None:
         name = str(err).partition(" ")[0]
         table = model_t if name in ModelConfig.KEYS else stroke_t
         raise table.translate(err, ("eps", "hydro", "samples"), None) from err
+
+    o = cfg.objective
+    if o.budget == "power" and o.power is None:
+        o = dataclasses.replace(o, power=float(initial.power))
+    if (o.stroke == "harmonic" or o.budget == "amplitude") and o.amplitude is None:
+        o = dataclasses.replace(o, amplitude=float(coefficient_norm(build_stroke(cfg))))
+    cfg = dataclasses.replace(cfg, objective=o)
+    problem = _checked_problem(cfg, tables)
+    _check_expect(cfg, problem, tables["expect"])
+    return cfg
+
+
+def _objective_key(message: str, objective: ObjectiveConfig) -> str | None:
+    """The ``[objective]`` key a :class:`~vswim.objectives.Problem` message is about."""
+    head = message.partition(" ")[0]
+    if "ill posed" in message:
+        return "budget"
+    if "run backwards" in message:
+        return "stroke"
+    if head == "budget_value":
+        return "power" if objective.budget == "power" else "amplitude"
+    for key in ("Phi_bounds", "rho_bounds"):
+        if key in message:
+            return key
+    if head in ("stroke", "geometry", "budget"):
+        return head
+    return None
+
+
+def _checked_problem(cfg: Config, tables: Mapping[str, _Table]) -> Problem:
+    """:func:`build_problem` and the starting point of the initial stroke, with the library's
+    ``ValueError`` reported against the ``[objective]`` key it is about."""
+    t = tables["objective"]
+    try:
+        problem = build_problem(cfg)
+        initial_parameters(problem, build_stroke(cfg))
+    except (TypeError, ValueError) as err:
+        message = _one_line(str(err))
+        if "all coefficients zero" in message:
+            raise tables["stroke"].error(None, message) from err
+        key = _objective_key(message, cfg.objective)
+        reason = message
+        for name in (key, "budget_value"):
+            if reason.startswith(f"{name} must"):
+                reason = reason.removeprefix(f"{name} ")
+        if key in t.data:
+            reason = re.sub(r", got [^;:]*$", "", reason)  # the value is printed in front
+        elif message.startswith("budget_value"):
+            what = "mean power" if key == "power" else "coefficient norm"
+            reason += f" (the default, the initial stroke's {what})"
+        raise t.error(key, reason) from err
+    return problem
+
+
+def _check_expect(cfg: Config, problem: Problem, t: _Table) -> None:
+    """Each ``[expect]`` key must apply: ``Phi``, ``rho`` to a V-robot, ``theta`` to a
+    ``"phase"`` or ``"harmonic"`` stroke, ``analytic_relative`` to a problem with a known
+    small-amplitude reference."""
+    given = {key for key, _, _ in cfg.expect.items()}
+    if cfg.robot.kind != "v":
+        for key in ("Phi", "rho"):
+            if key in given:
+                raise t.error(key, 'applies only to a V-robot ([robot] kind = "v")')
+    if "theta" in given and cfg.objective.stroke not in ("phase", "harmonic"):
+        raise t.error("theta", 'applies only to [objective] stroke = "phase" or "harmonic"')
+    if "analytic_relative" in given and asymptotic_reference(problem, problem.robot) is None:
+        raise t.error(
+            "analytic_relative",
+            f"no small-amplitude reference is known for kind = {json.dumps(cfg.objective.kind)}"
+            f" with stroke = {json.dumps(cfg.objective.stroke)}"
+            + (f", budget = {json.dumps(cfg.objective.budget)}" if cfg.objective.budget else ""),
+        )
 
 
 def parse_config(data: Mapping[str, Any], source: str = "<config>") -> Config:
@@ -602,8 +1042,7 @@ def parse_config(data: Mapping[str, Any], source: str = "<config>") -> Config:
     tables = {name: _Table(source, name, data.get(name, {})) for name in SECTIONS}
     sections = {name: cls.from_table(tables[name]) for name, cls in SECTIONS.items()}
     cfg = Config(**sections, source=source)
-    _validate(cfg, tables)
-    return cfg
+    return _validate(cfg, tables)
 
 
 def load_config(path: str | Path) -> Config:

@@ -6,7 +6,9 @@ convergence, so nothing recompiles inside the loop. A start stops when the gradi
 scaled loss falls below ``gtol``, or when the loss has changed by less than ``rtol`` (relative)
 over each of the last ``patience`` steps. A start whose loss or gradient is not finite, or whose
 iterate makes spheres overlap or an arm non-positive, is frozen at its last good iterate and
-reported as failed.
+reported as failed. An L-BFGS step that would go uphill (a failed line search) is refused and
+the method restarted from the current point; a second refusal in a row ends the start as
+converged (no descent direction found).
 """
 
 from __future__ import annotations
@@ -134,11 +136,19 @@ def _measure(problem: Problem, params):
     return value, grad, gnorm, ok
 
 
+def _strong(tree: Any) -> Any:
+    """``tree`` without weak types, so that the state a step returns has the types it took
+    (optax's line-search state starts weakly typed, which would compile the step twice)."""
+    return jax.tree_util.tree_map(
+        lambda x: jax.lax.convert_element_type(x, jnp.result_type(x)), tree
+    )
+
+
 @functools.partial(jax.jit, static_argnames="method")
 def _start(problem: Problem, params, method: tuple[str, float, int]):
     def one(p):
         value, grad, gnorm, ok = _measure(problem, p)
-        return _transformation(method).init(p), value, grad, gnorm, ok
+        return _strong(_transformation(method).init(p)), value, grad, gnorm, ok
 
     return jax.vmap(one)(params)
 
@@ -168,14 +178,21 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
             new_ok &= (ev.clearance > 0) & (ev.min_arm > 0)
         else:
             new_value, new_grad, new_gnorm, new_ok = _measure(problem, new_params)
-        move = active & new_ok
+        # a line search that fails may return an uphill step: refuse it and restart the
+        # method from the current point (for L-BFGS: forget the curvature pairs)
+        # (Adam is not a descent method: its steps are taken as they come)
+        downhill = (new_value <= value + 1e-13 * jnp.abs(value)) | (method[0] != "lbfgs")
+        move = active & new_ok & downhill
+        restart = active & new_ok & ~downhill
+        new_state = _tree_where(restart, _strong(opt.init(params)), new_state)
         return (
             _tree_where(move, new_params, params),
-            _tree_where(move, new_state, state),
+            _tree_where(move | restart, new_state, state),
             jnp.where(move, new_value, value),
             _tree_where(move, new_grad, grad),
             jnp.where(move, new_gnorm, optax.tree.norm(grad)),
             move,
+            restart,
         )
 
     return jax.vmap(one)(params, state, value, grad, active)
@@ -216,16 +233,21 @@ def optimise(
     failed = ~ok
     converged = np.asarray(gnorm) <= optimiser.gtol
     quiet = np.zeros(ok.shape, dtype=int)
+    stalls = np.zeros(ok.shape, dtype=int)
     steps_taken = 0
     for k in range(1, optimiser.steps + 1):
         active = ~(failed | converged)
         if not active.any():
             break
-        params, state, value, grad, gnorm, moved = _step(
+        params, state, value, grad, gnorm, moved, restarted = _step(
             problem, params, state, value, grad, jnp.asarray(active), optimiser.method
         )
-        loss_k, gnorm_k, moved = np.asarray(value), np.asarray(gnorm), np.asarray(moved)
-        failed |= active & ~moved
+        loss_k, gnorm_k = np.asarray(value), np.asarray(gnorm)
+        moved, restarted = np.asarray(moved), np.asarray(restarted)
+        failed |= active & ~moved & ~restarted
+        # a second restart in a row: the line search cannot improve on this point
+        stalls = np.where(active & restarted, stalls + 1, 0)
+        converged |= active & (stalls >= 2)
         change = np.abs(loss_k - losses[-1]) <= optimiser.rtol * np.abs(loss_k)
         quiet = np.where(active & change, quiet + 1, 0)
         converged |= active & moved & ((gnorm_k <= optimiser.gtol) | (quiet >= optimiser.patience))

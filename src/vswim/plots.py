@@ -1,8 +1,9 @@
-"""Figures of one simulated period, written as PNG files.
+"""Figures of one simulated period and of an optimisation, written as PNG files.
 
-Each function takes a :class:`vswim.SwimResult` and the robot it was computed for, draws one
+Each period figure takes a :class:`vswim.SwimResult` and the robot it was computed for, draws one
 figure with matplotlib's Agg renderer on a private :class:`matplotlib.figure.Figure` (pyplot and
-its global state are never used) and writes it atomically to ``path``, returning that path.
+its global state are never used) and writes it atomically to ``path``, returning that path;
+:func:`plot_convergence` takes the per-step history of an optimisation instead.
 
 Units (DESIGN.md §1): lengths in ``L`` (mean arm length), angles in radians, time in ``1/omega``
 (so one period is ``t = 2 pi``), velocities in ``L omega``, power in
@@ -31,7 +32,9 @@ from vswim.dynamics import SwimResult
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 
 __all__ = [
+    "CONVERGENCE",
     "FIGURES",
+    "plot_convergence",
     "plot_snapshots",
     "plot_stroke_loop",
     "plot_time_series",
@@ -41,6 +44,8 @@ __all__ = [
 
 #: File names written by :func:`write_figures`.
 FIGURES: tuple[str, ...] = ("stroke_loop.png", "time_series.png", "snapshots.png")
+#: File name of the convergence figure written by ``vswim run`` (:func:`plot_convergence`).
+CONVERGENCE = "convergence.png"
 
 _DPI = 120
 _PHASE_CMAP = "viridis"
@@ -323,11 +328,17 @@ def plot_snapshots(
         shrink=0.8,
     ).ax.set_yticklabels(["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
     ratio = net / swing if swing > 0 else float("nan")
+    if ratio < 0.05:
+        comparison = (
+            f"only {ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$: "
+            "the drift is invisible at this scale"
+        )
+    else:
+        comparison = f"{ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$"
     _title(
         fig,
         f"Robot over one period in the lab frame ({snapshots} snapshots, spheres to scale)\n"
-        rf"net displacement per period $2\pi V$ = {net:.3g} $L$, only {ratio:.2g} times the "
-        f"{swing:.3g} $L$ swing of sphere 0 in $x$: the drift is invisible at this scale",
+        rf"net displacement per period $2\pi V$ = {net:.3g} $L$, {comparison}",
         subtitle,
     )
     return _save(fig, path)
@@ -348,3 +359,110 @@ def write_figures(
         plot_time_series(result, robot, series, subtitle=subtitle),
         plot_snapshots(result, robot, snaps, subtitle=subtitle),
     ]
+
+
+def _stop_steps(loss: np.ndarray, grad_norm: np.ndarray) -> np.ndarray:
+    """The last iterate at which each start moved: a start that has stopped repeats its row."""
+    changed = (loss[1:] != loss[:-1]) | (grad_norm[1:] != grad_norm[:-1])
+    steps = np.zeros(loss.shape[1], dtype=int)
+    for b in range(loss.shape[1]):
+        moved = np.flatnonzero(changed[:, b])
+        steps[b] = moved[-1] + 1 if moved.size else 0
+    return steps
+
+
+def plot_convergence(
+    objective: np.ndarray,
+    grad_norm: np.ndarray,
+    path: str | os.PathLike[str],
+    *,
+    best: int,
+    converged: np.ndarray,
+    failed: np.ndarray,
+    label: str,
+    origins: Sequence[str] | None = None,
+    subtitle: str | None = None,
+) -> Path:
+    """Convergence of every start of an optimisation, three panels against the step number.
+
+    Args:
+        objective: shape ``(steps + 1, B)``, the objective in natural units at every iterate of
+            every start (``V / (eps^2 delta)`` or ``E / (eps^2 delta^2)``; not the loss, whose
+            sign may be flipped).
+        grad_norm: shape ``(steps + 1, B)``, the gradient norm of the scaled loss with respect
+            to the unconstrained parameters.
+        path: the PNG file to write.
+        best: index of the reported start (drawn thick).
+        converged, failed: shape ``(B,)`` flags; each start's curve ends with a dot
+            (converged), a cross (failed: frozen at its last feasible iterate) or a square
+            (stopped by the step limit).
+        label: the objective's symbol, in mathtext, for the axis labels.
+        origins: a short description of each start (e.g. ``"configured"``, ``"random"``).
+        subtitle: second title line.
+
+    The panels: the objective itself; its distance ``|f_k - f_best|`` to the best final
+    value on a log scale (how many digits each start has); the gradient norm on a log scale.
+    """
+    objective = np.asarray(objective, dtype=float)
+    grad_norm = np.asarray(grad_norm, dtype=float)
+    n_iter, n_starts = objective.shape
+    stops = _stop_steps(objective, grad_norm)
+    steps = np.arange(n_iter)
+    final = float(objective[stops[best], best])
+    gap = np.abs(objective - final)
+    tiny = np.finfo(float).eps * max(abs(final), np.finfo(float).tiny)
+    gap = np.where(gap > tiny, gap, np.nan)  # exactly the best value: not on a log scale
+
+    fig = _new_figure(8.0, 9.0)
+    axes = fig.subplots(3, 1, sharex=True)
+    colours = mpl.colormaps["tab10"]
+    order = [b for b in range(n_starts) if b != best] + [best]  # best drawn on top
+    for b in order:
+        end = stops[b] + 1
+        is_best = b == best
+        colour = "black" if is_best else colours(b % 10)
+        origin = f", {origins[b]}" if origins is not None else ""
+        name = f"start {b}{origin}" + (" (best, reported)" if is_best else "")
+        marker = "x" if failed[b] else "o" if converged[b] else "s"
+        style = {"color": colour, "lw": 2.4 if is_best else 1.2, "alpha": 1.0 if is_best else 0.8}
+        for ax, series in zip(axes, (objective, gap, grad_norm), strict=True):
+            ax.plot(steps[:end], series[:end, b], label=name if ax is axes[0] else None, **style)
+            ax.plot(steps[end - 1], series[end - 1, b], marker, color=colour, ms=7, mfc="none")
+    axes[0].set_ylabel(label)
+    axes[0].axhline(final, color="black", ls=":", lw=1.0)
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel(f"|{label} $-$ best final|")
+    axes[2].set_yscale("log")
+    axes[2].set_ylabel("gradient norm\n(unconstrained parameters)")
+    axes[2].set_xlabel("optimiser step")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    markers = [
+        axes[0].plot([], [], m, color="grey", mfc="none", label=text)[0]
+        for m, text in (("o", "converged"), ("s", "step limit"), ("x", "failed"))
+    ]
+    handles, labels = axes[0].get_legend_handles_labels()
+    curves = sorted(
+        (i for i, h in enumerate(handles) if h not in markers),
+        key=lambda i: int(labels[i].split()[1].rstrip(",")),  # by start number
+    )
+    fig.legend(
+        [handles[i] for i in curves] + markers,
+        [labels[i] for i in curves] + [m.get_label() for m in markers],
+        loc="outside lower center",
+        ncol=min(4, len(curves) + 1),
+        fontsize=9,
+    )
+    axes[1].set_title(
+        "distance to the best final value (a start exactly at it is not drawn: log scale)",
+        fontsize=9, loc="right", color="dimgrey",
+    )  # fmt: skip
+    n_conv = int(np.sum(converged))
+    _title(
+        fig,
+        f"Convergence of {n_starts} start{'s' if n_starts > 1 else ''} "
+        f"({n_conv} converged, {int(np.sum(failed))} failed): best final {label} = {final:.7g}",
+        subtitle,
+    )
+    return _save(fig, path)

@@ -1,0 +1,250 @@
+"""``vswim run``: every shipped config optimises, meets its [expect] targets, and reports what
+``vswim.simulate`` gives for the returned robot and stroke; run in-process through ``main``.
+
+Each distinct problem compiles its optimiser step once (several seconds), so every config is
+run once per module and shared between the tests; reruns of the same problem hit JAX's cache.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import vswim
+from vswim.cli import main
+from vswim.config import load_config
+from vswim.plots import CONVERGENCE, FIGURES
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: Extra arguments per shipped config: the four paper configs run as shipped (their [expect]
+#: must hold); the others in a reduced variant. Only default.toml draws its figures.
+VARIANTS: dict[str, list[str]] = {
+    "paper_phase.toml": ["--no-figures"],
+    "paper_codesign.toml": ["--no-figures"],
+    "max_efficiency.toml": ["--no-figures"],
+    "reverse.toml": ["--no-figures"],
+    "finite_amplitude.toml": ["--steps", "12", "--starts", "2", "--no-figures"],
+    "default.toml": ["--steps", "20", "--starts", "2"],
+}
+
+
+def test_every_shipped_config_is_covered():
+    assert sorted(p.name for p in CONFIGS.glob("*.toml")) == sorted(VARIANTS)
+
+
+def _main(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = main(argv)
+    return status, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """``run(name)``: ``vswim run configs/NAME --out DIR`` with its variant's arguments, once
+    per module; returns ``(status, DIR, stdout, result.json as a dict)``."""
+    done: dict[str, tuple[int, Path, str, dict]] = {}
+
+    def get(name: str):
+        if name not in done:
+            out = tmp_path_factory.mktemp(name.removesuffix(".toml")) / "run"
+            status, stdout, _ = _main(
+                ["run", str(CONFIGS / name), "--out", str(out), *VARIANTS[name]]
+            )
+            result = json.loads((out / "result.json").read_text()) if status == 0 else {}
+            done[name] = (status, out, stdout, result)
+        return done[name]
+
+    return get
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_config_runs_and_meets_its_expectations(run, name):
+    status, _, stdout, result = run(name)
+    assert status == 0
+    for key in (
+        "command", "objective", "value", "scaled_value", "drift", "power", "efficiency", "eps",
+        "hydro", "samples", "robot", "stroke", "history", "analytic", "expect", "versions",
+        "config",
+    ):  # fmt: skip
+        assert key in result, key
+    cfg = load_config(CONFIGS / name)
+    assert result["command"] == "run"
+    assert result["config"]["objective"] == cfg.to_dict()["objective"]
+    assert set(result["expect"]) == {key for key, _, _ in cfg.expect.items()}
+    for key, check in result["expect"].items():
+        assert check["ok"], (name, key, check)
+        assert f"expect      {key}:" in stdout and "FAILED" not in stdout
+    if name in ("paper_phase.toml", "paper_codesign.toml", "max_efficiency.toml", "reverse.toml"):
+        assert cfg.expect.items(), "the paper configs document their published targets"
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_reported_values_are_those_of_simulate(run, name):
+    _, _, _, result = run(name)
+    r, s = result["robot"], result["stroke"]
+    robot = vswim.VRobot(Phi=r["Phi"], rho=r["rho"], delta=r["delta"])
+    stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
+    again = vswim.simulate(
+        robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]
+    )
+    assert float(again.drift) == result["drift"]
+    assert float(again.power) == result["power"]
+    assert float(again.efficiency) == result["efficiency"]
+    kind = result["objective"]["kind"]
+    assert result["value"] == result["efficiency" if kind == "efficiency" else "drift"]
+    assert result["scaled_value"] == result["value"] / result["objective"]["scale"]
+    eps, delta = result["eps"], r["delta"]
+    unit = eps**2 * delta * (delta if kind == "efficiency" else 1.0)
+    assert result["objective"]["scale"] == pytest.approx(unit, rel=1e-15)
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_history_is_consistent_with_the_result(run, name):
+    _, out, _, result = run(name)
+    history = result["history"]
+    steps = history["steps_taken"]
+    starts = result["config"]["optimiser"]["starts"]
+    assert len(history["starts"]) == starts == result["objective"]["starts"]
+    assert [s["origin"] for s in history["starts"]] == ["configured"] + ["random"] * (starts - 1)
+    assert len(history["best_scaled_value"]) == len(history["best_grad_norm"]) == steps + 1
+    per_start = np.array(history["scaled_value_per_start"])
+    assert per_start.shape == (steps + 1, starts)
+    best = history["starts"][history["best_start"]]
+    assert not best["failed"]
+    # The optimiser's final value of the best start is what simulate gives again (same samples),
+    # up to rounding: at eps = delta = 1e-4 the drift is a 1e-8 fraction of the velocity it
+    # averages, and the batched and the concrete computation round differently.
+    assert best["final_scaled_value"] == pytest.approx(result["scaled_value"], rel=1e-7)
+    assert history["best_scaled_value"][-1] == pytest.approx(result["scaled_value"], rel=1e-7)
+    with np.load(out / "result.npz") as npz:
+        assert npz["loss_history"].shape == (steps + 1, starts)
+        assert float(npz["drift"]) == result["drift"]
+        assert npz["tau"].shape == (result["samples"],)
+
+
+def test_paper_phase_finds_pi_over_2_and_reports_the_shift(run):
+    _, _, stdout, result = run("paper_phase.toml")
+    stroke, ref = result["stroke"], result["analytic"]
+    assert stroke["family"] == "phase" and stroke["amplitudes"] == pytest.approx([1.0, 1.0])
+    assert ref["theta"] == pytest.approx(math.pi / 2, abs=1e-12)
+    assert ref["theta_shift"] == pytest.approx(stroke["theta"] - ref["theta"], abs=1e-15)
+    assert abs(ref["theta_shift"]) < 1e-5  # eps = delta = 1e-3: a tiny, but finite, shift
+    assert ref["relative_difference"] == pytest.approx(
+        (result["value"] - ref["value"]) / ref["value"], rel=1e-12
+    )
+    # Every start converged to the same phase.
+    finals = [s["final_scaled_value"] for s in result["history"]["starts"]]
+    assert all(s["converged"] for s in result["history"]["starts"])
+    assert np.ptp(finals) < 1e-9
+    assert "theta - theta_analytic" in stdout
+
+
+def test_overrides_are_applied_and_echoed(run):
+    _, _, _, result = run("finite_amplitude.toml")
+    assert result["overrides"] == {"steps": 12, "starts": 2}
+    assert result["config"]["optimiser"]["steps"] == 12
+    assert result["config"]["optimiser"]["starts"] == 2
+    assert result["history"]["steps_taken"] <= 12
+    assert result["objective"]["budget"] == "amplitude"
+    assert result["objective"]["budget_value"] == pytest.approx(math.sqrt(2), rel=1e-15)
+    coefficients = np.concatenate(
+        [np.ravel(result["stroke"]["cos"]), np.ravel(result["stroke"]["sin"])]
+    )
+    assert np.linalg.norm(coefficients) == pytest.approx(math.sqrt(2), rel=1e-12)
+
+
+def test_default_run_writes_the_figures(run):
+    status, out, stdout, result = run("default.toml")
+    assert status == 0
+    expected = ["result.json", "result.npz", *FIGURES, CONVERGENCE]
+    assert sorted(p.name for p in out.iterdir()) == sorted(expected)  # no temporary files
+    assert result["files"] == expected
+    for name in (*FIGURES, CONVERGENCE):
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    assert result["stroke"]["family"] == "harmonic" and "beta" in result["stroke"]
+    assert result["robot"]["optimised"] == ["rho"]
+    assert "wrote" in stdout
+
+
+def test_same_config_and_seed_give_identical_files(run, tmp_path):
+    _, first, _, _ = run("paper_phase.toml")
+    argv = ["run", str(CONFIGS / "paper_phase.toml"), "--out", str(tmp_path), "--no-figures"]
+    assert _main(argv)[0] == 0
+    for name in ("result.json", "result.npz"):
+        assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
+
+
+def test_failed_expectation_prints_failed_and_exits_0(tmp_path):
+    text = (CONFIGS / "paper_phase.toml").read_text()
+    text = text.replace("analytic_relative = [0, 5e-3]", "scaled_value = [0.5, 1e-3]")
+    config = tmp_path / "wrong.toml"
+    config.write_text(text)
+    status, stdout, stderr = _main(
+        ["run", str(config), "--out", str(tmp_path / "o"), "--no-figures"]
+    )
+    assert status == 0
+    assert "scaled_value" in stdout and "FAILED" in stdout
+    assert "FAILED expectation [expect] scaled_value" in stderr
+    checks = json.loads((tmp_path / "o" / "result.json").read_text())["expect"]
+    assert checks["theta"]["ok"] is True
+    assert checks["scaled_value"]["ok"] is False
+    assert checks["scaled_value"]["expected"] == 0.5
+
+
+def test_ill_posed_config_exits_2_and_writes_nothing(tmp_path):
+    config = tmp_path / "ill.toml"
+    config.write_text('[objective]\nkind = "drift"\nstroke = "fourier"\nbudget = "amplitude"\n')
+    out = tmp_path / "out"
+    status, stdout, stderr = _main(["run", str(config), "--out", str(out)])
+    assert status == 2 and stdout == ""
+    assert stderr.startswith(f"vswim: error: {config}: [objective] budget")
+    assert "ill posed" in stderr and stderr.count("\n") == 1
+    assert not out.exists()
+
+
+def test_no_feasible_start_exits_1_with_one_line(tmp_path):
+    # The configured small stroke is feasible, but the phase problem's unit amplitudes at
+    # eps = 1.2 make the arm length negative: the optimiser has no start.
+    config = tmp_path / "infeasible.toml"
+    config.write_text(
+        '[stroke]\neps = 1.2\ninitial = "coefficients"\n'
+        "cos = [[0.1], [0.0]]\nsin = [[0.0], [0.1]]\n[model]\nsamples = 16\n"
+    )
+    out = tmp_path / "out"
+    status, _, stderr = _main(["run", str(config), "--out", str(out)])
+    assert status == 1
+    assert stderr.startswith("vswim: error: no starting point") and stderr.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv", [["run"], ["run", "x.toml", "--steps", "0"], ["run", "x.toml", "--starts", "two"]]
+)
+def test_run_usage_errors_exit_2(argv):
+    status, _, stderr = _main(argv)
+    assert status == 2 and stderr.startswith("vswim: error: ") and "--help" in stderr
+
+
+def test_run_help_is_complete(capsys):
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "run" in text and "evaluate" in text and "[objective]" in text
+    assert main(["run", "--help"]) == 0
+    text = capsys.readouterr().out
+    for word in (
+        "CONFIG", "--out", "--steps", "--starts", "--no-figures", "[objective]", "[optimiser]",
+        "[expect]", "drift", "reverse", "efficiency", "phase", "harmonic", "fourier", "fixed",
+        "budget", "result.json", "result.npz", CONVERGENCE, *FIGURES, "FAILED", "exit status",
+    ):  # fmt: skip
+        assert word in text, word
