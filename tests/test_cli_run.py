@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import vswim
+from vswim.analytic import best_phase_efficiency
 from vswim.cli import main
 from vswim.config import load_config
 from vswim.plots import CONVERGENCE, FIGURES
@@ -248,3 +249,16 @@ def test_run_help_is_complete(capsys):
         "budget", "result.json", "result.npz", CONVERGENCE, *FIGURES, "FAILED", "exit status",
     ):  # fmt: skip
         assert word in text, word
+
+
+def test_free_split_run_reports_its_gain_over_equal_amplitudes(run):
+    _, _, stdout, result = run("default.toml")
+    analytic = result["analytic"]
+    # the small-amplitude equal split at this norm and geometry is the paper's formula
+    robot = result["robot"]
+    _, equal = best_phase_efficiency(
+        robot["Phi"], robot["rho"], robot["delta"], result["eps"], "rpy"
+    )
+    assert analytic["equal_split_value"] == pytest.approx(float(equal), rel=1e-12)
+    assert analytic["gain_over_equal_split"] > 0
+    assert "free split gains +" in stdout

@@ -659,6 +659,9 @@ def _analytic_entry(
         return None
     entry = dict(ref)
     entry["relative_difference"] = (value - ref["value"]) / ref["value"] if ref["value"] else None
+    if ref.get("equal_split_value"):
+        # what freeing the split between l~ and phi~ gains over the paper's equal amplitudes
+        entry["gain_over_equal_split"] = value / ref["equal_split_value"] - 1.0
     for key in ("theta", "beta"):
         if key in ref and mode_one is not None and problem.stroke in ("phase", "harmonic"):
             entry[f"{key}_shift"] = mode_one[key] - ref[key]
@@ -874,6 +877,12 @@ def _print_run_summary(
             lines.append(
                 f"              theta - theta_analytic = {ref['theta_shift']:+.3e} rad "
                 f"(analytic theta = {ref['theta']:.9g})"
+            )
+        if "gain_over_equal_split" in ref:
+            equal = ref["equal_split_value"] / payload["objective"]["scale"]
+            lines.append(
+                f"              free split gains {ref['gain_over_equal_split']:+.3%} over the "
+                f"paper's equal amplitudes ({equal:.7g} at the same norm, small amplitude)"
             )
     for key, check in payload["expect"].items():
         got = check["got"]

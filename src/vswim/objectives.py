@@ -429,8 +429,11 @@ def asymptotic_reference(problem: Problem, robot: VRobot | LinearRobot) -> dict 
         return _reference(value, formula, theta=np.pi / 2, beta=np.pi / 4)
     if free_split and kind == "efficiency":
         theta, beta, value = analytic.best_split_efficiency(Phi, rho, delta, eps, amplitude, hydro)
+        _, equal = analytic.best_phase_efficiency(Phi, rho, delta, eps, hydro)
         formula = "max over theta, beta of 3 V^2 / P (eqs. V, P4) at coefficient norm A"
-        return _reference(value, formula, theta=theta, beta=beta)
+        # the paper's equal unit amplitudes, rescaled to the same norm (E ~ A^2)
+        equal_split = float(equal) * amplitude**2 / 2.0
+        return _reference(value, formula, theta=theta, beta=beta, equal_split_value=equal_split)
     if problem.stroke == "fourier" and problem.budget == "power":
         v = float(analytic.max_drift_at_power(Phi, rho, delta, amplitude, hydro))
         if kind == "drift":
