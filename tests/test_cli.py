@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import vswim
+from _results import resimulate
 from vswim.cli import main
 from vswim.config import load_config
 from vswim.plots import FIGURES
@@ -55,12 +56,7 @@ def test_evaluate_writes_json_npz_and_figures(default_run):
 def test_result_json_drift_is_reproduced_by_simulate(default_run):
     _, out = default_run
     result = json.loads((out / "result.json").read_text())
-    r, s = result["robot"], result["stroke"]
-    robot = vswim.VRobot(Phi=r["Phi"], rho=r["rho"], delta=r["delta"])
-    stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
-    again = vswim.simulate(
-        robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]
-    )
+    again = resimulate(result)
     assert float(again.drift) == result["drift"]
     assert float(again.power) == result["power"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import vswim
+from _results import resimulate
 from vswim.analytic import best_phase_efficiency
 from vswim.cli import main
 from vswim.config import load_config
@@ -92,12 +92,8 @@ def test_config_runs_and_meets_its_expectations(run, name):
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_reported_values_are_those_of_simulate(run, name):
     _, _, _, result = run(name)
-    r, s = result["robot"], result["stroke"]
-    robot = vswim.VRobot(Phi=r["Phi"], rho=r["rho"], delta=r["delta"])
-    stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
-    again = vswim.simulate(
-        robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]
-    )
+    r = result["robot"]
+    again = resimulate(result)
     assert float(again.drift) == result["drift"]
     assert float(again.power) == result["power"]
     assert float(again.efficiency) == result["efficiency"]
