@@ -1,0 +1,76 @@
+"""The benchmark harness (benchmarks/): its baselines agree with vswim.simulate, and the quick
+run completes and writes its JSON."""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import vswim
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+
+import baselines  # noqa: E402
+import run  # noqa: E402
+
+
+def _inputs(seed=1):
+    # the inputs run.py checks the baselines on (drifts well away from zero, so that the
+    # relative tolerance is not eaten by cancellation in the period mean)
+    return run.batch_inputs(4, 3, seed=seed)
+
+
+def _reference(x, hydro, samples):
+    out = [
+        vswim.simulate(
+            vswim.VRobot(x["Phi"][i], x["rho"][i], x["delta"][i]),
+            vswim.FourierStroke(x["cos"][i], x["sin"][i]),
+            eps=x["eps"][i],
+            hydro=hydro,
+            samples=samples,
+        )
+        for i in range(len(x["Phi"]))
+    ]
+    return np.array([float(r.drift) for r in out]), np.array([float(r.power) for r in out])
+
+
+def _args(x):
+    return tuple(x[k] for k in ("Phi", "rho", "delta", "eps", "cos", "sin"))
+
+
+@pytest.mark.parametrize("hydro", ["paper", "rpy"])
+def test_numpy_baseline_matches_simulate(hydro):
+    x = _inputs()
+    drift, power = _reference(x, hydro, 32)
+    d, p = baselines.simulate_numpy(*_args(x), hydro=hydro, samples=32)
+    np.testing.assert_allclose(d, drift, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(p, power, rtol=1e-12, atol=0)
+
+
+def test_numba_baseline_matches_simulate():
+    pytest.importorskip("numba")
+    x = _inputs(seed=1)
+    drift, power = _reference(x, "paper", 32)
+    d, p = baselines.simulate_numba(*_args(x), samples=32)
+    np.testing.assert_allclose(d, drift, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(p, power, rtol=1e-12, atol=0)
+
+
+@pytest.mark.slow
+def test_quick_benchmark_runs_and_writes_json(tmp_path):
+    out = tmp_path / "results.json"
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, str(BENCH / "run.py"), "--quick", "--json", str(out)],
+        check=True, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert time.perf_counter() - start < 60  # about 25 s on 2 cores
+    results = json.loads(out.read_text())
+    assert results["machine"]["cores"] >= 1 and results["machine"]["cpu"]
+    assert {"forward", "gradient", "optimum", "scaling", "breakdown", "targets"} <= set(results)
+    assert all(row["speedup_vs_numpy"]["median"] > 0 for row in results["forward"])
