@@ -32,8 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import as_float64, check_range, is_concrete, require_x64
+from vswim._linalg import spd_solve
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
-from vswim.hydrodynamics import check_model, resistance_matrix
+from vswim.hydrodynamics import check_model, coupling_matrix
 from vswim.stroke import FourierStroke, synthesise
 
 __all__ = ["Instant", "StrokeInfeasibleError", "SwimResult", "instantaneous", "simulate"]
@@ -108,13 +109,16 @@ def rigid_modes(b: jax.Array) -> jax.Array:
 def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
     """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``."""
     b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
-    resistance = resistance_matrix(hydro, b, robot.drag_radii(), robot.delta)
+    matrix = coupling_matrix(hydro, b, robot.drag_radii(), robot.delta)
     modes = rigid_modes(b)
     v_shape = v_shape.reshape(-1)
-    modes_r = modes.T @ resistance
-    w = jnp.linalg.solve(modes_r @ modes, -modes_r @ v_shape)
+    # R [T | v_shape]: a product for the paper's resistance, a solve for a mobility
+    rhs = jnp.concatenate([modes, v_shape[:, None]], axis=1)
+    r_rhs = matrix @ rhs if hydro == "paper" else spd_solve(matrix, rhs)
+    balance = modes.T @ r_rhs  # T^T R [T | v_shape]
+    w = spd_solve(balance[:, :3], -balance[:, 3:])[:, 0]
+    forces = -(r_rhs[:, :3] @ w + r_rhs[:, 3])
     v = modes @ w + v_shape
-    forces = -(resistance @ v)
     _, pullback = jax.vjp(robot.body_positions, q)
     (j_t_f,) = pullback(forces.reshape(b.shape))
     return Instant(

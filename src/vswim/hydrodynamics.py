@@ -30,7 +30,16 @@ import itertools
 import jax
 import jax.numpy as jnp
 
-__all__ = ["MODELS", "check_model", "oseen_tensor", "pair_mobility", "resistance_matrix"]
+from vswim._linalg import spd_solve
+
+__all__ = [
+    "MODELS",
+    "check_model",
+    "coupling_matrix",
+    "oseen_tensor",
+    "pair_mobility",
+    "resistance_matrix",
+]
 
 MODELS: tuple[str, ...] = ("paper", "oseen", "rpy")
 
@@ -61,10 +70,11 @@ def pair_mobility(hydro: str, r: jax.Array, a_nu: jax.Array, a_mu: jax.Array, de
     raise ValueError(f"pair_mobility has no model {hydro!r}; use one of 'oseen', 'rpy'")
 
 
-def resistance_matrix(
+def coupling_matrix(
     hydro: str, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array
 ) -> jax.Array:
-    """Resistance matrix ``R`` (shape ``(2N, 2N)``) such that the friction forces are ``F = -R v``.
+    """The matrix each model is defined by, shape ``(2N, 2N)``: the resistance ``R`` for
+    ``paper``, the mobility ``M = R^-1`` for ``oseen`` and ``rpy``.
 
     Args:
         hydro: model name, one of :data:`MODELS`.
@@ -73,22 +83,32 @@ def resistance_matrix(
         delta: ``3 R_char / (2 L)``.
     """
     check_model(hydro)
+    n = positions.shape[0]
     radii = (2.0 * delta / 3.0) * drag_radii
-
-    def coupling_block(nu: int, mu: int) -> jax.Array:
+    self_term = drag_radii if hydro == "paper" else 1.0 / drag_radii
+    blocks = [[jnp.zeros((2, 2))] * n for _ in range(n)]
+    for nu in range(n):
+        blocks[nu][nu] = self_term[nu] * jnp.eye(2)
+    # Pair by pair, so that no tensor is ever evaluated at r = 0 (whose gradient would be NaN
+    # even if masked out afterwards).
+    for nu, mu in itertools.combinations(range(n), 2):
         r = positions[mu] - positions[nu]
         if hydro == "paper":
-            return -delta * drag_radii[nu] * drag_radii[mu] * oseen_tensor(r)
-        return pair_mobility(hydro, r, radii[nu], radii[mu], delta)
+            block = -delta * drag_radii[nu] * drag_radii[mu] * oseen_tensor(r)
+        else:
+            block = pair_mobility(hydro, r, radii[nu], radii[mu], delta)
+        blocks[nu][mu], blocks[mu][nu] = block, block.T
+    return jnp.block(blocks)
 
-    self_block = drag_radii if hydro == "paper" else 1.0 / drag_radii
-    # Blocks are placed pair by pair so that no tensor is ever evaluated at r = 0 (whose
-    # gradient would be NaN even if masked out afterwards).
-    matrix = jnp.kron(jnp.diag(self_block), jnp.eye(2))
-    for nu, mu in itertools.combinations(range(positions.shape[0]), 2):
-        block = coupling_block(nu, mu)
-        matrix = matrix.at[2 * nu : 2 * nu + 2, 2 * mu : 2 * mu + 2].set(block)
-        matrix = matrix.at[2 * mu : 2 * mu + 2, 2 * nu : 2 * nu + 2].set(block.T)
+
+def resistance_matrix(
+    hydro: str, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array
+) -> jax.Array:
+    """Resistance matrix ``R`` (shape ``(2N, 2N)``) such that the friction forces are ``F = -R v``.
+
+    Arguments as for :func:`coupling_matrix`; ``oseen`` and ``rpy`` invert their mobility.
+    """
+    matrix = coupling_matrix(hydro, positions, drag_radii, delta)
     if hydro == "paper":
         return matrix
-    return jnp.linalg.inv(matrix)
+    return spd_solve(matrix, jnp.eye(matrix.shape[0]))

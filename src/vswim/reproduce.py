@@ -60,8 +60,10 @@ def _unit(printed: str) -> float:
     return 10.0 ** (-len(digits))
 
 
-def _claim(claim, paper, ours, where, note_ok="", note_bad="", simulated=None) -> Claim:
-    agrees = abs(float(ours) - float(paper)) <= _unit(paper) * (1 + 1e-9)
+def _claim(claim, paper, ours, where, note_ok="", note_bad="", simulated=None, atol=None) -> Claim:
+    """A row; agreement within ``atol`` if given, else one unit in the last printed digit."""
+    tol = _unit(paper) * (1 + 1e-9) if atol is None else atol
+    agrees = abs(float(ours) - float(paper)) <= tol
     note = note_ok if agrees else note_bad
     sim = None if simulated is None else float(simulated)
     return Claim(claim, paper, float(ours), sim, bool(agrees), note, where)
@@ -169,15 +171,19 @@ def claims() -> list[Claim]:
     r6_hi, u6_hi = _extremum_1d(u_rho(np.pi / 6), 0.01, 0.5, 1.0)
     r6_lo, u6_lo = _extremum_1d(u_rho(np.pi / 6), 0.5, 5.0, -1.0)
     zero6 = _zero_1d(u_rho(np.pi / 6), 0.2, 1.0)
+    below = (
+        _zero_1d(lambda r: analytic.U(np.pi / 6, r) + 0.18, 0.5, r6_lo),
+        _zero_1d(lambda r: analytic.U(np.pi / 6, r) + 0.18, r6_lo, 10.0),
+    )
     rows += [
         _claim("Phi = pi/6: max U", "0.13", u6_hi, "sect. 3 (ix)"),
         _claim("Phi = pi/6: rho of max U", "0.13", r6_hi, "sect. 3 (ix)",
                note_bad=f"the maximum is at rho = {r6_hi:.3f}; 0.13 repeats the Phi = pi/4 value"),
         _claim("Phi = pi/6: U = 0 at rho", "0.40", zero6, "sect. 3 (ix)"),
         _claim("Phi = pi/6: min U", "-0.18", u6_lo, "sect. 3 (ix)",
-               note_bad=f"U(pi/6, rho) has its minimum {u6_lo:.4f} at rho = {r6_lo:.3f}; "
-               f"U(pi/6, 1.65) = {float(analytic.U(np.pi / 6, 1.65)):.4f}; no reading of eq. V "
-               "gives -0.18", simulated=_simulated_U(np.pi / 6, r6_lo)),
+               note_bad=f"U(pi/6, rho) has its minimum {u6_lo:.4f} at rho = {r6_lo:.3f} and "
+               f"U < -0.18 for {below[0]:.2f} < rho < {below[1]:.2f}: -0.18 is not the minimum",
+               simulated=_simulated_U(np.pi / 6, r6_lo)),
         _claim("Phi = pi/6: rho of min U", "1.65", r6_lo, "sect. 3 (ix)",
                note_bad="1.68 to two decimals; 1.65 repeats the global minimum's rho"),
     ]  # fmt: skip
@@ -187,6 +193,15 @@ def claims() -> list[Claim]:
         return analytic.harmonic_efficiency(np.pi / 2, r, 1.0, 1.0, np.pi / 2)
 
     rho_e, e_max = _extremum_1d(e_rho, 0.02, 1.0, 1.0)
+    # the maximum over both Phi and rho: a grid over the whole domain, refined
+    e_grid = jnp.stack(jnp.meshgrid(jnp.linspace(0.3, 2.8, 251), jnp.linspace(0.02, 2.0, 199)), -1)
+    e_grid = e_grid.reshape(-1, 2)
+
+    def e_2d(x):
+        return analytic.harmonic_efficiency(x[0], x[1], 1.0, 1.0, np.pi / 2)
+
+    x_e = _refine(e_2d, e_grid[jnp.argmax(jax.vmap(e_2d)(e_grid))])
+    phi_e = float(x_e[0])
     _, printed = _extremum_1d(
         lambda r: analytic.printed_efficiency(np.pi / 2, r, 1.0, 1.0, np.pi / 2), 0.02, 2.0, 1.0
     )
@@ -194,8 +209,10 @@ def claims() -> list[Claim]:
                      hydro="paper", samples=32).efficiency / SMALL**4  # fmt: skip
     rows += [
         _claim("max E / (eps^2 delta^2) (theta = pi/2, Phi = pi/2)", "0.89", e_max, "eq. Emax",
-               "E = 3 V^2 / P from eqs. VV and P5; the maximum over Phi, rho is at Phi = pi/2",
-               simulated=sim_e),
+               "E = 3 V^2 / P from eqs. VV and P5", simulated=sim_e),
+        _claim("Phi of max E over Phi and rho", "1.5708", phi_e, "eq. Emax",
+               note_ok="a search over the whole (Phi, rho) domain lands on Phi = pi/2",
+               note_bad="the maximum over (Phi, rho) is not at Phi = pi/2"),
         _claim("rho of max E", "0.15", rho_e, "eq. Emax"),
         _claim("max E from eq. P6 as printed", "0.89", printed, "eq. P6",
                note_bad="eq. P6's prefactor 9 rho / (8 (1 + 2 rho)^4) is not 3 V^2 / P; the "
@@ -215,16 +232,18 @@ def claims() -> list[Claim]:
             )
         )
     )
-    speed = 0.47 * 30.0 * 0.2**2 * 0.2
+    speed = u_max * 30.0 * 0.2**2 * 0.2
     sim_speed = simulate(VRobot(np.pi / 2, rho_max, 0.2), harmonic_stroke(np.pi / 2), eps=0.2,
                          hydro="paper", samples=64).drift * 30.0  # fmt: skip
     rows += [
         _claim("V(pi/2 + x) - V(pi/2 - x), max over x, rho", "0", gap, "sect. 3 (iii)",
-               "exact for U; the simulator has it at leading order in eps"),
+               "exact for U (to round-off); the simulator has it at leading order in eps",
+               atol=1e-12),
         _claim("dimensional speed at eps = delta = 0.2, omega = 30/s, in L per second", "0.1",
                speed, "Discussion (vi)",
-               "0.47 x 30 x 0.2^3 = 0.113 L/s; the paper's own model simulated at this finite "
-               "amplitude gives the 'simulated' column", simulated=sim_speed),
+               f"U x 30 x 0.2^3 = {speed:.3f} L/s from the formula; the paper's own model "
+               f"simulated at this amplitude swims at {float(sim_speed):.3f} L/s: eps = delta = "
+               "0.2 is outside the asymptotics", simulated=sim_speed),
     ]  # fmt: skip
     return rows
 
