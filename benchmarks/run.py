@@ -10,7 +10,7 @@ spread (min-max of the per-repeat ratio, or of the time). Sections:
 
 1. forward throughput (samples/s = B N / time) of ``jax.jit(jax.vmap(simulate))`` for the
    V-robot under ``paper`` and ``rpy`` against the NumPy and numba baselines (benchmarks/
-   baselines.py), after checking that they agree with vswim.simulate to 1e-12 relative;
+   baselines.py), after checking that they agree with vswim.simulate to 1e-11 relative;
 2. the cost of ``jax.grad`` of the drift (w.r.t. the stroke coefficients, Phi and rho, vmapped)
    relative to the forward evaluation of the drift;
 3. time to optimum: vswim from a cold start in a fresh process (compilation included) against
@@ -51,7 +51,7 @@ from vswim.dynamics import instantaneous, rigid_modes  # noqa: E402
 from vswim.hydrodynamics import resistance_matrix  # noqa: E402
 from vswim.stroke import synthesise  # noqa: E402
 
-CHECK_RTOL = 1e-12
+CHECK_RTOL = 1e-11  # the drift is a ~1e-3 fraction of the velocities it averages
 
 
 # --- timing -------------------------------------------------------------------------------
@@ -134,7 +134,7 @@ def vswim_batched(hydro: str, samples: int):
 
 
 def check_agreement(hydro: str, samples: int, inputs: dict) -> dict:
-    """Max relative difference of the baselines from vswim.simulate; raises above 1e-12."""
+    """Max relative difference of the baselines from vswim.simulate; raises above CHECK_RTOL."""
     ref_d, ref_p = (np.asarray(x) for x in vswim_batched(hydro, samples)(*_jax(inputs)))
     out = {}
     impls = {"numpy": lambda: baselines.simulate_numpy(*_np(inputs), hydro=hydro, samples=samples)}

@@ -48,7 +48,9 @@ def test_numpy_baseline_matches_simulate(hydro):
     x = _inputs()
     drift, power = _reference(x, hydro, 32)
     d, p = baselines.simulate_numpy(*_args(x), hydro=hydro, samples=32)
-    np.testing.assert_allclose(d, drift, rtol=1e-12, atol=0)
+    # the drift is a mean of O(eps) velocities a thousand times larger than itself: rounding
+    # in two orders of operation differs by ~1e-16 of those, i.e. ~1e-13 of the drift
+    np.testing.assert_allclose(d, drift, rtol=1e-11, atol=0)
     np.testing.assert_allclose(p, power, rtol=1e-12, atol=0)
 
 

@@ -1,34 +1,35 @@
 """Small dense linear algebra written out element by element.
 
 The systems of the dynamics are tiny (6 x 6 mobilities, 3 x 3 rigid-body balances) and solved
-once per time sample, so a batched LAPACK call per sample is mostly overhead on the CPU. An
-unrolled Cholesky factorisation is a fixed sequence of elementwise operations that XLA fuses
-across the whole batch. The matrices are symmetric positive definite: mobilities and
-resistances of non-overlapping spheres, and ``T^T R T`` for a positive definite ``R``.
+once per time sample, so a batched LAPACK call per sample is mostly overhead on the CPU. Gaussian
+elimination unrolled into a fixed sequence of elementwise operations is fused by XLA across the
+whole batch. No pivoting is needed: the matrices have dominant positive diagonals (the
+self-mobility ``1 / R_nu`` or self-resistance ``R_nu`` of each sphere against couplings of order
+``delta``, and ``T^T R T``), so no leading minor vanishes; they need not be positive definite
+(the paper's first-order resistance is not, for large ``delta``).
 """
 
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 
-__all__ = ["spd_solve"]
+__all__ = ["solve_small"]
 
 
-def spd_solve(m: jax.Array, b: jax.Array) -> jax.Array:
-    """Solve ``m x = b`` for a symmetric positive definite ``m`` (``(n, n)``), ``b`` ``(n, k)``."""
+def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
+    """Solve ``m x = b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)``."""
     n = m.shape[-1]
-    chol: list[list[jax.Array]] = [[] for _ in range(n)]
-    for i in range(n):
-        for j in range(i + 1):
-            s = m[i, j] - sum((chol[i][k] * chol[j][k] for k in range(j)), jnp.zeros_like(m[i, j]))
-            chol[i].append(jnp.sqrt(s) if i == j else s / chol[j][j])
-    y: list[jax.Array] = []
-    for i in range(n):
-        s = b[i] - sum((chol[i][k] * y[k] for k in range(i)), jnp.zeros_like(b[i]))
-        y.append(s / chol[i][i])
-    x: list[jax.Array | None] = [None] * n
+    rows = [m[i] for i in range(n)]
+    rhs = [b[i] for i in range(n)]
+    for j in range(n):  # eliminate column j below the diagonal
+        for i in range(j + 1, n):
+            factor = rows[i][j] / rows[j][j]
+            rows[i] = rows[i] - factor * rows[j]
+            rhs[i] = rhs[i] - factor * rhs[j]
+    x: list[jax.Array] = [rhs[0]] * n
     for i in reversed(range(n)):
-        s = y[i] - sum((chol[k][i] * x[k] for k in range(i + 1, n)), jnp.zeros_like(y[i]))
-        x[i] = s / chol[i][i]
-    return jnp.stack(x)
+        s = rhs[i]
+        for k in range(i + 1, n):
+            s = s - rows[i][k] * x[k]
+        x[i] = s / rows[i][i]
+    return jax.numpy.stack(x)

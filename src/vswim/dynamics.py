@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import as_float64, check_range, is_concrete, require_x64
-from vswim._linalg import spd_solve
+from vswim._linalg import solve_small
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 from vswim.hydrodynamics import check_model, coupling_matrix
 from vswim.stroke import FourierStroke, synthesise
@@ -114,9 +114,9 @@ def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> 
     v_shape = v_shape.reshape(-1)
     # R [T | v_shape]: a product for the paper's resistance, a solve for a mobility
     rhs = jnp.concatenate([modes, v_shape[:, None]], axis=1)
-    r_rhs = matrix @ rhs if hydro == "paper" else spd_solve(matrix, rhs)
+    r_rhs = matrix @ rhs if hydro == "paper" else solve_small(matrix, rhs)
     balance = modes.T @ r_rhs  # T^T R [T | v_shape]
-    w = spd_solve(balance[:, :3], -balance[:, 3:])[:, 0]
+    w = solve_small(balance[:, :3], -balance[:, 3:])[:, 0]
     forces = -(r_rhs[:, :3] @ w + r_rhs[:, 3])
     v = modes @ w + v_shape
     _, pullback = jax.vjp(robot.body_positions, q)

@@ -30,7 +30,7 @@ import itertools
 import jax
 import jax.numpy as jnp
 
-from vswim._linalg import spd_solve
+from vswim._linalg import solve_small
 
 __all__ = [
     "MODELS",
@@ -111,4 +111,4 @@ def resistance_matrix(
     matrix = coupling_matrix(hydro, positions, drag_radii, delta)
     if hydro == "paper":
         return matrix
-    return spd_solve(matrix, jnp.eye(matrix.shape[0]))
+    return solve_small(matrix, jnp.eye(matrix.shape[0]))
