@@ -81,6 +81,7 @@ examples:
   vswim run configs/default.toml --out results/default     # optimise (what `make run` does)
   vswim run configs/paper_phase.toml --steps 20 --starts 2  # a quick variant
   vswim evaluate configs/default.toml --out results/eval    # simulate the initial stroke only
+  vswim reproduce --out docs                                # the paper's claims, checked
 
 Run `vswim COMMAND --help` for the options of a command.
 exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
@@ -170,6 +171,31 @@ exit status: 0 success (also when an [expect] check fails: look for FAILED), 2 u
 configuration error (nothing is written), 1 other failure (e.g. no feasible starting point)."""
 
 
+_REPRODUCE_DESCRIPTION = """\
+Recompute every numeric claim of the seed paper (DESIGN.md section 3) with vswim's closed
+forms and with a simulation of the paper's printed model at eps = delta = 1e-3, compare the
+V-robot with the linear three-sphere robot under each hydrodynamic model (paper, oseen, rpy),
+and go beyond the paper (the U(Phi, rho) map, exact simulation against the asymptotic drift,
+the optimal phase at finite amplitude, the free amplitude split, an optimal non-harmonic
+stroke). A claim agrees when vswim's value is within one unit of the paper's last printed digit.
+
+Files written to DIR (each atomically; reproduction.md last):
+  reproduction.md              the claims table, the V-versus-linear comparison, and the
+                               "Beyond the paper" section with its figures
+  figures/U_map.png            U(Phi, rho) with its zero curve and the paper's extrema
+  figures/asymptotics.png      V_sim / V_asym against eps and delta, per model
+  figures/phase_shift.png      the optimal phase theta* - pi/2 against eps
+  figures/split_efficiency.png best efficiency with the amplitude split free
+  figures/fourier_stroke.png   an optimal 4-mode stroke at eps = 0.3 (not under --quick)"""
+
+_REPRODUCE_EPILOG = """\
+examples:
+  vswim reproduce                      # writes docs/reproduction.md and docs/figures/
+  vswim reproduce --out /tmp/r --quick # a quick variant (about a minute on 2 cores)
+
+exit status: 0 success, 2 usage error, 1 other failure (e.g. the directory cannot be written)."""
+
+
 class _UsageError(Exception):
     """A command-line usage error, reported as one line with exit status 2."""
 
@@ -255,6 +281,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_output_options(evaluate)
     evaluate.set_defaults(handler=_evaluate)
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="recompute every numeric claim of the seed paper; write DIR/reproduction.md and "
+        "DIR/figures/*.png",
+        description=_REPRODUCE_DESCRIPTION,
+        epilog=_REPRODUCE_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    reproduce.add_argument(
+        "--out", metavar="DIR", default="docs", help="output directory (default: docs)"
+    )
+    reproduce.add_argument(
+        "--quick",
+        action="store_true",
+        help="coarser grids and fewer optimiser steps in the 'Beyond the paper' section (the "
+        "claims table and the comparison with the linear robot are unchanged)",
+    )
+    reproduce.set_defaults(handler=_reproduce)
     return parser
 
 
@@ -439,6 +483,23 @@ def _describe(cfg: Config, *, mathtext: bool = False) -> str:
 # --------------------------------------------------------------------------------------------
 # evaluate
 # --------------------------------------------------------------------------------------------
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from vswim.report import write_report
+
+    if not args.out:
+        raise _UsageError("--out DIR must not be empty")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise _UsageError(f"--out {str(out)!r} exists and is not a directory")
+    try:
+        written = write_report(out, quick=args.quick)
+    except OSError as err:
+        return _fail(f"cannot write the report to {str(out)!r}: {err}", EXIT_FAILURE)
+    for path in written:
+        print(f"wrote {path}")
+    return EXIT_OK
 
 
 def _evaluate(args: argparse.Namespace) -> int:
