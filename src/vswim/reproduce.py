@@ -262,6 +262,7 @@ class ModelComparison:
     v_robot_efficiency: float
     linear_efficiency: float
     linear_efficiency_radii: tuple[float, float, float]
+    v_robot_efficiency_rho: float
 
     @property
     def speed_ratio(self) -> float:
@@ -314,6 +315,7 @@ def robot_comparison() -> list[ModelComparison]:
                 / SMALL**4,
                 linear_efficiency=float(linear_e(best)),
                 linear_efficiency_radii=tuple(float(r) for r in radii),
+                v_robot_efficiency_rho=rho_e,
             )
         )
     return out
