@@ -16,6 +16,7 @@ import dataclasses  # noqa: E402
 import io  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import os  # noqa: E402
 import sys  # noqa: E402
 import zipfile  # noqa: E402
 from collections.abc import Callable, Mapping, Sequence  # noqa: E402
@@ -317,6 +318,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.handler(args)
     except (ConfigError, _UsageError) as err:
         return _fail(str(err), EXIT_USAGE)
+    except BrokenPipeError:
+        # the summary's reader went away (e.g. `vswim run ... | head`): the files are written
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 def _fail(message: str, status: int) -> int:
