@@ -112,6 +112,7 @@ def test_adam_reaches_the_same_phase(finite_phase):
 # --- co-design and the paper's published optima ------------------------------------------------
 
 
+@pytest.mark.slow  # also checked in CI by configs/paper_codesign.toml's [expect]
 def test_codesign_finds_paper_max_drift():
     pb = make(vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "drift", "phase", geometry=("Phi", "rho"))
     res, robot, _ = solve(pb)
@@ -136,6 +137,7 @@ def test_efficiency_equal_amplitudes_then_free_split():
     assert free == pytest.approx(float(e_split) / 1e-16, rel=1e-3)
 
 
+@pytest.mark.slow  # also checked in CI by configs/reverse.toml's [expect]
 def test_reverse_swimming_minimum():
     pb = make(
         vswim.VRobot(1.0, 1.0, 1e-4), 1e-4, "reverse", "phase", geometry=("Phi", "rho"),
