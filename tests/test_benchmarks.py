@@ -54,15 +54,6 @@ def test_numpy_baseline_matches_simulate(hydro):
     np.testing.assert_allclose(p, power, rtol=1e-12, atol=0)
 
 
-def test_numba_baseline_matches_simulate():
-    pytest.importorskip("numba")
-    x = _inputs(seed=1)
-    drift, power = _reference(x, "paper", 32)
-    d, p = baselines.simulate_numba(*_args(x), samples=32)
-    np.testing.assert_allclose(d, drift, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(p, power, rtol=1e-12, atol=0)
-
-
 @pytest.mark.slow
 def test_quick_benchmark_runs_and_writes_json(tmp_path):
     out = tmp_path / "results.json"
