@@ -25,7 +25,7 @@ def require_x64(entry_point: str) -> None:
             f"{entry_point} needs float64 but JAX's x64 mode is off. Set JAX_ENABLE_X64=1 or call "
             "jax.config.update('jax_enable_x64', True) before JAX creates its first array "
             "(at eps = delta = 1e-3 the drift is a 1e-6 fraction of the velocity it averages, "
-            "so float32 returns noise)."
+            "so single precision returns noise)."
         )
 
 

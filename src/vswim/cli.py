@@ -2,7 +2,7 @@
 
 All file I/O and JAX's 64-bit switch live here; the physics modules stay pure. x64 is turned on
 at import, before anything creates an array: the drift is a 1e-6 fraction of the velocity it
-averages (DESIGN.md §1), so float32 would return noise.
+averages (DESIGN.md §1), so single precision would return noise.
 """
 
 from __future__ import annotations
