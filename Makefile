@@ -23,7 +23,7 @@ run: $(STAMP)
 	$(BIN)/vswim run $(CONFIG) --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests notebooks
+	$(BIN)/ruff check src tests notebooks benchmarks
 	$(BIN)/python -m pytest -q
 
 test-all: $(STAMP)
@@ -34,7 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests notebooks
+	$(BIN)/ruff check src tests notebooks benchmarks
 	$(BIN)/ruff format --check src tests
 
 clean:
