@@ -86,13 +86,16 @@ def test_robot_rebuilt_inside_transformations_without_checks():
 def test_x64_off_is_a_clear_error():
     code = (
         "import vswim\n"
-        "try:\n"
-        "    vswim.VRobot(Phi=1.0, rho=0.5, delta=0.01)\n"
-        "except vswim.PrecisionError as e:\n"
-        "    print('PrecisionError:', e)\n"
+        "for call in (lambda: vswim.VRobot(Phi=1.0, rho=0.5, delta=0.01),\n"
+        "             lambda: vswim.analytic.U(1.0, 0.5)):\n"
+        "    try:\n"
+        "        call()\n"
+        "    except vswim.PrecisionError as e:\n"
+        "        print('PrecisionError:', e)\n"
     )
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"} | {"JAX_ENABLE_X64": "0"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert "PrecisionError: vswim.VRobot needs float64 but JAX's x64 mode is off" in out.stdout, (
         out.stdout + out.stderr
     )
+    assert "PrecisionError: vswim.analytic.U needs float64" in out.stdout, out.stdout + out.stderr

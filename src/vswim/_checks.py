@@ -6,12 +6,16 @@ caller is responsible (``SwimResult.clearance`` reports feasibility inside trans
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 class PrecisionError(RuntimeError):
@@ -27,6 +31,17 @@ def require_x64(entry_point: str) -> None:
             "(at eps = delta = 1e-3 the drift is a 1e-6 fraction of the velocity it averages, "
             "so single precision returns noise)."
         )
+
+
+def needs_x64(function: F) -> F:
+    """Decorate a public function so that it raises :class:`PrecisionError` without x64."""
+
+    @functools.wraps(function)
+    def checked(*args: Any, **kwargs: Any) -> Any:
+        require_x64(f"vswim.{function.__module__.rpartition('.')[2]}.{function.__name__}")
+        return function(*args, **kwargs)
+
+    return checked  # type: ignore[return-value]
 
 
 def is_concrete(x: Any) -> bool:

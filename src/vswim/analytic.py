@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from vswim._checks import needs_x64
 from vswim.hydrodynamics import check_model
 from vswim.stroke import FourierStroke
 
@@ -44,12 +45,14 @@ RHO_MAX_DRIFT: float = float((np.sqrt(57.0) - 7.0) / 2.0)
 PAPER_AMPLITUDE: float = float(np.sqrt(2.0))
 
 
+@needs_x64
 def coupling(hydro: str) -> float:
     """Leading-order hydrodynamic coupling relative to the paper's: 1 for ``paper``, 1/2 else."""
     check_model(hydro)
     return 1.0 if hydro == "paper" else 0.5
 
 
+@needs_x64
 def U(Phi: jax.Array | float, rho: jax.Array | float) -> jax.Array:
     """The paper's drift function (eq. V)::
 
@@ -65,6 +68,7 @@ def U(Phi: jax.Array | float, rho: jax.Array | float) -> jax.Array:
     )
 
 
+@needs_x64
 def shape_correlation(stroke: FourierStroke) -> jax.Array:
     """Correlation ``<q~_1 dq~_2/dtau>`` (V-robot: ``<l~ phi~_tau>``) of a Fourier stroke:
 
@@ -75,16 +79,19 @@ def shape_correlation(stroke: FourierStroke) -> jax.Array:
     return 0.5 * jnp.sum(k * (c[0] * s[1] - s[0] * c[1]))
 
 
+@needs_x64
 def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: str = "paper") -> jax.Array:
     """V-robot drift ``V = 2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` (eq. V), times ``coupling``."""
     return coupling(hydro) * 2.0 * eps**2 * delta * U(Phi, rho) * shape_correlation(stroke)
 
 
+@needs_x64
 def harmonic_drift(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
     """Harmonic-stroke V-robot drift ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
     return coupling(hydro) * eps**2 * delta * U(Phi, rho) * jnp.sin(theta)
 
 
+@needs_x64
 def power(Phi, rho, eps, stroke: FourierStroke) -> jax.Array:
     """V-robot mean power (eq. P4) for any Fourier stroke::
 
@@ -102,6 +109,7 @@ def power(Phi, rho, eps, stroke: FourierStroke) -> jax.Array:
     return 6.0 * eps**2 * rho / (1.0 + 2.0 * rho) ** 2 * (ll + pp + 2.0 * rho * mixed)
 
 
+@needs_x64
 def harmonic_power(Phi, rho, eps, theta) -> jax.Array:
     """Harmonic-stroke power (eq. P5): ``P = 6 eps^2 rho W / (1 + 2 rho)^2``,
     ``W = 1 + rho (1 + sin(2 Phi) cos(theta))``."""
@@ -109,6 +117,7 @@ def harmonic_power(Phi, rho, eps, theta) -> jax.Array:
     return 6.0 * eps**2 * rho * w / (1.0 + 2.0 * rho) ** 2
 
 
+@needs_x64
 def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
     """Lighthill efficiency ``E = 3 V^2 / P`` of the harmonic stroke, from eqs. VV and P5:
 
@@ -119,6 +128,7 @@ def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: str = "paper") -> ja
     return 3.0 * v**2 / harmonic_power(Phi, rho, eps, theta)
 
 
+@needs_x64
 def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
     """Eq. P6 exactly as printed: ``eps^2 delta^2 9 rho / (8 (1 + 2 rho)^4) U^2 sin^2(theta) / W``.
 
@@ -129,6 +139,7 @@ def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
     return eps**2 * delta**2 * pref * U(Phi, rho) ** 2 / w * jnp.sin(theta) ** 2
 
 
+@needs_x64
 def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen") -> jax.Array:
     """Drift of the linear three-sphere robot with equal mean arms, leading order:
 
@@ -147,6 +158,7 @@ def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen")
 # --- small-amplitude optima ----------------------------------------------------------------------
 
 
+@needs_x64
 def best_phase_efficiency(
     Phi, rho, delta, eps, hydro: str = "paper"
 ) -> tuple[jax.Array, jax.Array]:
@@ -174,6 +186,7 @@ def _split_stroke(theta, beta, amplitude) -> FourierStroke:
     return FourierStroke(cos=cos, sin=sin)
 
 
+@needs_x64
 def best_split_efficiency(
     Phi, rho, delta, eps, amplitude=PAPER_AMPLITUDE, hydro: str = "paper"
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -207,6 +220,7 @@ def _best_split(Phi, rho, delta, eps, amplitude, hydro):
     return x[0], x[1], efficiency(x)
 
 
+@needs_x64
 def max_drift_at_power(Phi, rho, delta, power_budget, hydro: str = "paper") -> jax.Array:
     """Largest V-robot drift over all strokes of mean power ``P0``, at small amplitude.
 
