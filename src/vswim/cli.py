@@ -11,6 +11,20 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+
+def _enable_compile_cache() -> None:
+    """Keep compiled programs on disk (``VSWIM_JAX_CACHE``, default ``~/.cache/vswim/jax``;
+    empty disables): compiling an optimiser step takes seconds, running one milliseconds."""
+    import os
+
+    cache = os.environ.get("VSWIM_JAX_CACHE", os.path.expanduser("~/.cache/vswim/jax"))
+    if cache:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+_enable_compile_cache()
+
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import io  # noqa: E402
