@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from vswim.objectives import Evaluation, Problem, evaluate
+from vswim.objectives import Evaluation, Problem, evaluate, loss
 
 __all__ = ["OPTIMISERS", "OptimisationResult", "Optimiser", "StepReport", "optimise"]
 
@@ -132,8 +132,12 @@ def _measure(problem: Problem, params):
 
     (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
     gnorm = optax.tree.norm(grad)
-    ok = jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
-    return value, grad, gnorm, ok
+    return value, grad, gnorm, _acceptable(value, gnorm, ev)
+
+
+def _acceptable(value: jax.Array, gnorm: jax.Array, ev: Evaluation) -> jax.Array:
+    """A finite loss and gradient, spheres apart and arms positive."""
+    return jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
 
 
 def _strong(tree: Any) -> Any:
@@ -163,7 +167,7 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
         if method[0] == "lbfgs":
             updates, new_state = opt.update(
                 grad, state, params, value=value, grad=grad,
-                value_fn=lambda p: evaluate(problem, p).loss,
+                value_fn=functools.partial(loss, problem),
             )  # fmt: skip
         else:
             updates, new_state = opt.update(grad, state, params)
@@ -173,9 +177,7 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
             new_value = optax.tree.get(new_state, "value")
             new_grad = optax.tree.get(new_state, "grad")
             new_gnorm = optax.tree.norm(new_grad)
-            ev = evaluate(problem, new_params)
-            new_ok = jnp.isfinite(new_value) & jnp.isfinite(new_gnorm)
-            new_ok &= (ev.clearance > 0) & (ev.min_arm > 0)
+            new_ok = _acceptable(new_value, new_gnorm, evaluate(problem, new_params))
         else:
             new_value, new_grad, new_gnorm, new_ok = _measure(problem, new_params)
         # a line search that fails may return an uphill step: refuse it and restart the
