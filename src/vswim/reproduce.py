@@ -102,6 +102,14 @@ def _zero_1d(f, lo: float, hi: float) -> float:
     return 0.5 * (a + b)
 
 
+def _cut(Phi: float, rho_max_below: float) -> tuple[float, float, float, float, float]:
+    """On the cut ``U(Phi, rho)``: ``rho`` and value of the maximum (``rho < rho_max_below``),
+    of the minimum (``0.5 < rho < 5``), and the zero between them."""
+    r_hi, u_hi = _extremum_1d(lambda r: analytic.U(Phi, r), 0.01, rho_max_below, 1.0)
+    r_lo, u_lo = _extremum_1d(lambda r: analytic.U(Phi, r), 0.5, 5.0, -1.0)
+    return r_hi, u_hi, r_lo, u_lo, _zero_1d(lambda r: analytic.U(Phi, r), 0.2, 1.0)
+
+
 def _simulated_U(Phi: float, rho: float) -> float:
     """``V / (eps^2 delta)`` under ``paper`` at ``theta = pi/2`` and ``eps = delta = SMALL``."""
     res = simulate(
@@ -113,12 +121,9 @@ def _simulated_U(Phi: float, rho: float) -> float:
 def claims() -> list[Claim]:
     """Every numeric claim of the seed paper (DESIGN.md §3) with vswim's value."""
 
-    def u_rho(Phi):
-        return lambda r: analytic.U(Phi, r)
-
     rows: list[Claim] = []
     # -- fastest forward swimming, Phi = pi/2 (eqs. V1, Vmax)
-    rho_max, u_max = _extremum_1d(u_rho(np.pi / 2), 0.01, 3.0, 1.0)
+    rho_max, u_max = _extremum_1d(lambda r: analytic.U(np.pi / 2, r), 0.01, 3.0, 1.0)
     rows += [
         _claim("max V / (eps^2 delta) over Phi, rho (theta = pi/2)", "0.47", u_max, "eq. Vmax",
                "exact: U(pi/2, rho*) = 0.47355 with rho* = (sqrt(57) - 7)/2",
@@ -141,9 +146,7 @@ def claims() -> list[Claim]:
         _claim("rho of the fastest reverse swimmer", "1.65", rho_min, "eq. VminA"),
     ]  # fmt: skip
     # -- the cut Phi = pi/4 (sect. 3 (vii), eq. Vmin)
-    r_hi, u_hi = _extremum_1d(u_rho(np.pi / 4), 0.01, 1.0, 1.0)
-    r_lo, u_lo = _extremum_1d(u_rho(np.pi / 4), 0.5, 5.0, -1.0)
-    zero = _zero_1d(u_rho(np.pi / 4), 0.2, 1.0)
+    r_hi, u_hi, r_lo, u_lo, zero = _cut(np.pi / 4, 1.0)
     rows += [
         _claim("Phi = pi/4: max U", "0.19", u_hi, "sect. 3 (vii)"),
         _claim("Phi = pi/4: rho of max U", "0.13", r_hi, "sect. 3 (vii)"),
@@ -168,9 +171,7 @@ def claims() -> list[Claim]:
         _claim("rho = 1: Phi of min", "0.68", p_lo, "sect. 3 (viii)"),
     ]  # fmt: skip
     # -- the cut Phi = pi/6 (sect. 3 (ix))
-    r6_hi, u6_hi = _extremum_1d(u_rho(np.pi / 6), 0.01, 0.5, 1.0)
-    r6_lo, u6_lo = _extremum_1d(u_rho(np.pi / 6), 0.5, 5.0, -1.0)
-    zero6 = _zero_1d(u_rho(np.pi / 6), 0.2, 1.0)
+    r6_hi, u6_hi, r6_lo, u6_lo, zero6 = _cut(np.pi / 6, 0.5)
     below = (
         _zero_1d(lambda r: analytic.U(np.pi / 6, r) + 0.18, 0.5, r6_lo),
         _zero_1d(lambda r: analytic.U(np.pi / 6, r) + 0.18, r6_lo, 10.0),
