@@ -17,7 +17,7 @@ from jax.test_util import check_grads
 
 import vswim
 from vswim import analytic
-from vswim.dynamics import _lab_frame
+from vswim.dynamics import _lab_frame, instantaneous_general, mirror_instantaneous
 
 SMALL = [  # (Phi, rho, theta): spread over the domain, away from the zeros of U
     (1.2, 0.3, np.pi / 2),
@@ -203,6 +203,44 @@ def test_force_and_torque_free_and_power_balance(robot, hydro):
     assert np.all(np.asarray(res.instantaneous_power) >= 0) and float(res.power) > 0
     # symmetric robots neither turn nor drift sideways
     np.testing.assert_allclose(res.body_velocity[:, 1:], 0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_v_robot_closed_form_equals_general_solve(hydro):
+    # the mirror-reduced closed form against the full 6 x 6 solve, values and gradients, over
+    # wide shapes (open and closed V, phi beyond pi / 2, a fast and a slow arm)
+    rng = np.random.default_rng(11)
+    n = 8
+    robots = vswim.VRobot(
+        rng.uniform(0.3, 2.8, n), rng.uniform(0.1, 3.0, n), rng.uniform(0.01, 0.3, n)
+    )
+    q = jnp.stack([rng.uniform(0.6, 1.4, n), rng.uniform(0.3, 2.8, n)], axis=1)
+    dq = jnp.asarray(rng.normal(size=(n, 2)))
+
+    @jax.jit
+    def both(robots, q, dq):
+        def one(solve):
+            inst = jax.vmap(lambda r, a, b: solve(r, a, b, hydro))(robots, q, dq)
+            grads = jax.vmap(jax.grad(_drift_plus_power, (0, 1, 2)), (0, 0, 0, None, None))(
+                robots, q, dq, solve, hydro
+            )
+            return inst, grads
+
+        return one(mirror_instantaneous), one(instantaneous_general)
+
+    fast, full = both(robots, q, dq)
+    for (path, want), got in zip(
+        jax.tree_util.tree_leaves_with_path(full), jax.tree.leaves(fast), strict=True
+    ):
+        want = np.asarray(want)
+        np.testing.assert_allclose(
+            got, want, rtol=0, atol=1e-12 * (1 + np.abs(want).max()), err_msg=str(path)
+        )
+
+
+def _drift_plus_power(robot, q, dq, solve, hydro):
+    inst = solve(robot, q, dq, hydro)
+    return inst.body_velocity[0] + inst.power
 
 
 def test_multipliers_match_first_order_tension_and_bending_moment():

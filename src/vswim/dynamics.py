@@ -34,10 +34,23 @@ import numpy as np
 from vswim._checks import as_float64, check_range, is_concrete, require_x64
 from vswim._linalg import solve_small
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
-from vswim.hydrodynamics import check_model, coupling_matrix
+from vswim.hydrodynamics import (
+    check_model,
+    coupling_matrix,
+    pair_coefficients,
+    self_coefficient,
+)
 from vswim.stroke import FourierStroke, synthesise
 
-__all__ = ["Instant", "StrokeInfeasibleError", "SwimResult", "instantaneous", "simulate"]
+__all__ = [
+    "Instant",
+    "StrokeInfeasibleError",
+    "SwimResult",
+    "instantaneous",
+    "instantaneous_general",
+    "mirror_instantaneous",
+    "simulate",
+]
 
 
 class StrokeInfeasibleError(ValueError):
@@ -107,7 +120,22 @@ def rigid_modes(b: jax.Array) -> jax.Array:
 
 
 def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
-    """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``."""
+    """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
+
+    The symmetric V-robot takes the closed form of :func:`mirror_instantaneous`; any other
+    robot the general solve :func:`instantaneous_general`. Both give the same numbers.
+    """
+    if isinstance(robot, VRobot):
+        return mirror_instantaneous(robot, q, q_rate, hydro)
+    return instantaneous_general(robot, q, q_rate, hydro)
+
+
+def instantaneous_general(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
+    """Force- and torque-free motion of any planar robot from the full ``2n x 2n`` model matrix.
+
+    Solves ``T^T R (T w + v_shape) = 0`` for ``w = (U_x, U_y, Omega)``, with ``R`` the paper's
+    resistance or the inverse of the ``oseen``/``rpy`` mobility (:mod:`vswim.hydrodynamics`).
+    """
     b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
     matrix = coupling_matrix(hydro, b, robot.drag_radii(), robot.delta)
     modes = rigid_modes(b)
@@ -127,6 +155,73 @@ def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> 
         forces=forces.reshape(b.shape),
         multipliers=-j_t_f,
         power=-(forces @ v),
+    )
+
+
+def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
+    """Force- and torque-free motion of the V-robot in closed form, by its mirror symmetry.
+
+    The V-robot and its stroke are symmetric under ``y -> -y`` with spheres 1 and 2 swapped, so
+    ``U_y = Omega = 0`` and every velocity and force field lies in the 3-dimensional symmetric
+    subspace ``s = (a, b, c)``: ``v_0 = (a, 0)``, ``v_1 = (b, c)``, ``v_2 = (b, -c)``. With
+    ``E`` its embedding in the ``6``-vectors and ``D = E^T E = diag(1, 2, 2)``, the model
+    matrix ``X`` reduces to the arrowhead ``G = E^T X E`` (``G_bc = 0``), and the friction is
+    ``D f = -K s`` with ``K = G`` (``paper``, a resistance) or ``K = D G^-1 D`` (``oseen``,
+    ``rpy``, a mobility). Force balance along ``x`` with ``h = (1, 1, 0)`` (unit ``U_x``) gives
+
+        U_x = -(h . K s_shape) / (h . K h),    s_shape = (0, dx_1/dtau, dy_1/dtau),
+
+    a handful of elementwise operations per sample instead of a ``6 x 6`` solve.
+    """
+    l, phi = q[0], q[1]
+    dl, dphi = q_rate[0], q_rate[1]
+    cos, sin = jnp.cos(phi), jnp.sin(phi)
+    u = dl * cos - l * sin * dphi  # velocity of sphere 1 relative to sphere 0
+    w = dl * sin + l * cos * dphi
+    drag = robot.drag_radii()
+    r0, r1 = drag[0], drag[1]
+    # |r| for the pairs (0, 1) = (0, 2) and (1, 2); n n^T does not depend on the orientation
+    d01, d12 = jnp.abs(l), 2.0 * jnp.abs(l * sin)
+    alpha01, beta01 = pair_coefficients(hydro, d01, r0, r1, robot.delta)
+    alpha12, beta12 = pair_coefficients(hydro, d12, r1, r1, robot.delta)
+    s1 = self_coefficient(hydro, r1)
+    g_aa = self_coefficient(hydro, r0)
+    g_ab = 2.0 * (alpha01 + beta01 * cos**2) / d01
+    g_ac = 2.0 * beta01 * cos * sin / d01
+    g_bb = 2.0 * s1 + 2.0 * alpha12 / d12
+    g_cc = 2.0 * s1 - 2.0 * (alpha12 + beta12) / d12
+
+    if hydro == "paper":
+
+        def apply_k(x):
+            a, b, c = x
+            return g_aa * a + g_ab * b + g_ac * c, g_ab * a + g_bb * b, g_ac * a + g_cc * c
+
+    else:
+        schur = g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc
+
+        def apply_k(x):  # D G^-1 D x, by the arrowhead's Schur complement
+            a, b, c = x[0], 2.0 * x[1], 2.0 * x[2]
+            za = (a - g_ab * b / g_bb - g_ac * c / g_cc) / schur
+            return za, 2.0 * (b - g_ab * za) / g_bb, 2.0 * (c - g_ac * za) / g_cc
+
+    zero = jnp.zeros_like(u)
+    k_h = apply_k((jnp.ones_like(u), jnp.ones_like(u), zero))
+    k_shape = apply_k((zero, u, w))
+    ux = -(k_shape[0] + k_shape[1]) / (k_h[0] + k_h[1])
+    fa, fb, fc = (-(ux * kh + ks) for kh, ks in zip(k_h, k_shape, strict=True))
+    fb, fc = 0.5 * fb, 0.5 * fc
+    forces = jnp.stack([jnp.stack([fa, zero]), jnp.stack([fb, fc]), jnp.stack([fb, -fc])])
+    velocities = jnp.stack([jnp.stack([ux, zero]), jnp.stack([ux + u, w]), jnp.stack([ux + u, -w])])
+    # lambda = -J^T F with J = db/dq, spheres 1 and 2 contributing alike
+    tension = -2.0 * (fb * cos + fc * sin)
+    moment = -2.0 * l * (fc * cos - fb * sin)
+    return Instant(
+        body_velocity=jnp.stack([ux, zero, zero]),
+        velocities=velocities,
+        forces=forces,
+        multipliers=jnp.stack([tension, moment]),
+        power=-(fa * ux + 2.0 * (fb * (ux + u) + fc * w)),
     )
 
 

@@ -36,9 +36,10 @@ __all__ = [
     "MODELS",
     "check_model",
     "coupling_matrix",
-    "oseen_tensor",
-    "pair_mobility",
+    "pair_block",
+    "pair_coefficients",
     "resistance_matrix",
+    "self_coefficient",
 ]
 
 MODELS: tuple[str, ...] = ("paper", "oseen", "rpy")
@@ -50,24 +51,47 @@ def check_model(hydro: str) -> None:
         raise ValueError(f"hydro must be one of {', '.join(map(repr, MODELS))}, got {hydro!r}")
 
 
-def oseen_tensor(r: jax.Array) -> jax.Array:
-    """``S(r) = (I + n n^T) / |r|`` for a separation ``r`` of shape ``(2,)``; shape ``(2, 2)``."""
+def self_coefficient(hydro: str, drag_radius: jax.Array) -> jax.Array:
+    """Diagonal block ``s_nu I`` of the model's matrix: ``s = R_nu`` (``paper``, a resistance)
+    or ``s = 1 / R_nu`` (``oseen``, ``rpy``, a mobility)."""
+    return drag_radius if hydro == "paper" else 1.0 / drag_radius
+
+
+def pair_coefficients(
+    hydro: str,
+    dist: jax.Array,
+    drag_nu: jax.Array,
+    drag_mu: jax.Array,
+    delta: jax.Array,
+) -> tuple[jax.Array, jax.Array]:
+    """``(alpha, beta)`` of the off-diagonal block ``(alpha I + beta n n^T) / r`` of each model.
+
+    ``paper``: ``alpha = beta = -delta R_nu R_mu``; ``oseen``: ``alpha = beta = delta / 2``;
+    ``rpy``: ``alpha = (delta / 2)(1 + s / 3)``, ``beta = (delta / 2)(1 - s)`` with
+    ``s = (a_nu^2 + a_mu^2) / r^2`` and ``a = (2 delta / 3) R``. Elementwise in every argument,
+    so the dynamics can write a block out entry by entry where the geometry allows.
+    """
+    if hydro == "paper":
+        c = -delta * drag_nu * drag_mu
+        return c, c
+    if hydro == "oseen":
+        c = 0.5 * delta * jnp.ones_like(dist)
+        return c, c
+    if hydro == "rpy":
+        a_scale = 2.0 * delta / 3.0
+        s = a_scale**2 * (drag_nu**2 + drag_mu**2) / dist**2
+        return 0.5 * delta * (1.0 + s / 3.0), 0.5 * delta * (1.0 - s)
+    raise ValueError(f"hydro must be one of {', '.join(map(repr, MODELS))}, got {hydro!r}")
+
+
+def pair_block(
+    hydro: str, r: jax.Array, drag_nu: jax.Array, drag_mu: jax.Array, delta: jax.Array
+) -> jax.Array:
+    """Off-diagonal block ``(alpha I + beta n n^T) / |r|`` for separation ``r``, ``(2, 2)``."""
     dist = jnp.sqrt(r @ r)
     n = r / dist
-    return (jnp.eye(2) + jnp.outer(n, n)) / dist
-
-
-def pair_mobility(hydro: str, r: jax.Array, a_nu: jax.Array, a_mu: jax.Array, delta: jax.Array):
-    """Off-diagonal mobility block ``M_nu,mu``, shape ``(2, 2)``, of ``oseen`` or ``rpy``."""
-    if hydro == "oseen":
-        return 0.5 * delta * oseen_tensor(r)
-    if hydro == "rpy":
-        r2 = r @ r
-        dist = jnp.sqrt(r2)
-        n = r / dist
-        s2 = (a_nu**2 + a_mu**2) / r2
-        return 0.5 * delta * ((1.0 + s2 / 3.0) * jnp.eye(2) + (1.0 - s2) * jnp.outer(n, n)) / dist
-    raise ValueError(f"pair_mobility has no model {hydro!r}; use one of 'oseen', 'rpy'")
+    alpha, beta = pair_coefficients(hydro, dist, drag_nu, drag_mu, delta)
+    return (alpha * jnp.eye(2) + beta * jnp.outer(n, n)) / dist
 
 
 def coupling_matrix(
@@ -84,8 +108,7 @@ def coupling_matrix(
     """
     check_model(hydro)
     n = positions.shape[0]
-    radii = (2.0 * delta / 3.0) * drag_radii
-    self_term = drag_radii if hydro == "paper" else 1.0 / drag_radii
+    self_term = self_coefficient(hydro, drag_radii)
     blocks = [[jnp.zeros((2, 2))] * n for _ in range(n)]
     for nu in range(n):
         blocks[nu][nu] = self_term[nu] * jnp.eye(2)
@@ -93,10 +116,7 @@ def coupling_matrix(
     # even if masked out afterwards).
     for nu, mu in itertools.combinations(range(n), 2):
         r = positions[mu] - positions[nu]
-        if hydro == "paper":
-            block = -delta * drag_radii[nu] * drag_radii[mu] * oseen_tensor(r)
-        else:
-            block = pair_mobility(hydro, r, radii[nu], radii[mu], delta)
+        block = pair_block(hydro, r, drag_radii[nu], drag_radii[mu], delta)
         blocks[nu][mu], blocks[mu][nu] = block, block.T
     return jnp.block(blocks)
 
