@@ -136,12 +136,20 @@ def solve_vswim(name: str) -> dict:
     }
 
 
-def cold_main(name: str, warm: bool = True) -> None:
-    """Solve ``name`` with vswim in this (fresh) process; print one JSON line."""
+def cold_main(name: str, warm: bool = True, cache: str | None = None) -> None:
+    """Solve ``name`` with vswim in this (fresh) process; print one JSON line.
+
+    With ``cache`` a folder, JAX's persistent compilation cache is kept there (as ``vswim run``
+    does by default): a second process finds the compiled programs on disk.
+    """
     t0 = time.perf_counter()
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    if cache is not None:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     import vswim  # noqa: F401
 
     imported = time.perf_counter() - t0

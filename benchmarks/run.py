@@ -16,7 +16,8 @@ spread (min-max of the per-repeat ratio, or of the time). Sections:
 3. time to optimum: vswim from a cold start in a fresh process (compilation included) against
    SciPy's L-BFGS-B with finite differences on the NumPy baseline (benchmarks/problems.py);
 4. scaling with N, K and B (ns per sample) and the compile time (first call minus steady call);
-5. where vswim's forward time goes (synthesis, resistance, solve, the rest of simulate).
+5. where vswim's forward time goes (synthesis, the V-robot's closed-form solve against the
+   general 6 x 6 solve, the rest of simulate).
 
 Results are written to benchmarks/results.json (or --json PATH) with the machine they ran on.
 """
@@ -30,6 +31,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -47,8 +49,7 @@ import baselines  # noqa: E402
 import problems  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim.dynamics import instantaneous, rigid_modes  # noqa: E402
-from vswim.hydrodynamics import resistance_matrix  # noqa: E402
+from vswim.dynamics import instantaneous_general, mirror_instantaneous  # noqa: E402
 from vswim.stroke import synthesise  # noqa: E402
 
 CHECK_RTOL = 1e-11  # the drift is a ~1e-3 fraction of the velocities it averages
@@ -218,11 +219,11 @@ def gradient(cfg) -> list[dict]:
     return rows
 
 
-def cold_vswim(name: str, warm: bool) -> dict:
+def cold_vswim(name: str, warm: bool, cache: str | None = None) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")}
     env["JAX_ENABLE_X64"] = "1"
     code = f"import sys; sys.path.insert(0, {str(HERE)!r}); import problems; " \
-           f"problems.cold_main({name!r}, warm={warm})"  # fmt: skip
+           f"problems.cold_main({name!r}, warm={warm}, cache={cache!r})"  # fmt: skip
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, check=True)  # fmt: skip
@@ -232,26 +233,40 @@ def cold_vswim(name: str, warm: bool) -> dict:
 
 
 def optimum(cfg) -> list[dict]:
+    """Time to optimum: vswim in a fresh process with nothing compiled (``cold``), in a fresh
+    process whose compiled programs a previous process left in a disk cache (``disk cache``,
+    what ``vswim run`` does by default), and in-process once compiled (``warm``); SciPy."""
     rows = []
     for name in cfg["problems"]:
-        runs = {"vswim": [], "scipy": []}
+        runs = {"vswim": [], "vswim_disk_cache": [], "scipy": []}
         for _ in range(cfg["opt_repeats"]):  # alternate: load hits both alike
             runs["vswim"].append(cold_vswim(name, warm=cfg["warm_solve"]))
+            with tempfile.TemporaryDirectory() as cache:
+                cold_vswim(name, warm=False, cache=cache)  # fills the cache
+                runs["vswim_disk_cache"].append(cold_vswim(name, warm=False, cache=cache))
             runs["scipy"].append(problems.solve_scipy(name))
         row = {"problem": name, "rtol": problems.RTOL}
         for side, rs in runs.items():
             row[side] = rs[int(np.argsort([r["wall_s"] for r in rs])[len(rs) // 2])]
             row[side]["wall_s_stats"] = _stats([r["wall_s"] for r in rs])
-        ratio = np.array([s["wall_s"] for s in runs["scipy"]]) / np.array(
-            [v["wall_s"] for v in runs["vswim"]])  # fmt: skip
-        row["scipy_over_vswim"] = _stats(ratio)
+        scipy_s = np.array([s["wall_s"] for s in runs["scipy"]])
+        for side, key in (("vswim", "scipy_over_vswim"),
+                          ("vswim_disk_cache", "scipy_over_vswim_disk_cache")):  # fmt: skip
+            row[key] = _stats(scipy_s / np.array([v["wall_s"] for v in runs[side]]))
+        if cfg["warm_solve"]:
+            row["scipy_over_vswim_warm"] = _stats(
+                scipy_s / np.array([v["warm_s"] for v in runs["vswim"]]))  # fmt: skip
         rows.append(row)
-        v, s = row["vswim"], row["scipy"]
-        print(f"  {name:12s} vswim cold {v['wall_s']:7.2f} s ({v['iterations']} it, "
-              f"loss {v['loss']:.12g}; warm {v.get('warm_s', math.nan):.2f} s; process "
-              f"{v['process_wall_s']:.1f} s)  scipy "
-              f"{s['wall_s']:7.2f} s ({s['iterations']} it, {s['function_evaluations']} fev, "
-              f"loss {s['loss']:.12g})  scipy/vswim {row['scipy_over_vswim']['median']:.2f}x")
+        v, d, s = row["vswim"], row["vswim_disk_cache"], row["scipy"]
+        print(f"  {name:12s} vswim {v['iterations']} it, loss {v['loss']:.12g}: cold "
+              f"{v['wall_s']:.2f} s (+ import {v['import_s']:.2f} s), disk cache "
+              f"{d['wall_s']:.2f} s, warm {v.get('warm_s', math.nan):.3f} s | scipy "
+              f"{s['wall_s']:.2f} s ({s['iterations']} it, {s['function_evaluations']} fev, "
+              f"loss {s['loss']:.12g}) | scipy/vswim cold "
+              f"{row['scipy_over_vswim']['median']:.2f}x, disk cache "
+              f"{row['scipy_over_vswim_disk_cache']['median']:.2f}x"
+              + (f", warm {row['scipy_over_vswim_warm']['median']:.0f}x"
+                 if cfg["warm_solve"] else ""))  # fmt: skip
     return rows
 
 
@@ -282,41 +297,27 @@ def scaling(cfg) -> list[dict]:
 
 
 def breakdown(cfg) -> list[dict]:
-    """Time of successively larger parts of the forward pass, at B = cfg's largest, N = 64."""
+    """Time of the parts of the forward pass, at B = cfg's largest, N = 64: the synthesis, the
+    V-robot's closed-form solve, the general 6 x 6 solve it replaces, and simulate itself."""
     rows = []
     batch, samples = cfg["breakdown_B"], 64
     jargs = _jax(batch_inputs(batch, 1))
     for hydro in cfg["breakdown_hydro"]:
 
-        def parts(Phi, rho, delta, eps, cos, sin, upto, hydro=hydro):
+        def parts(Phi, rho, delta, eps, cos, sin, solve, hydro=hydro):
             robot = vswim.VRobot(Phi, rho, delta)
-            stroke = vswim.FourierStroke(cos, sin)
-            shape = synthesise(robot.reference_shape(), stroke, eps, samples)
-            if upto == "synthesis":
+            shape = synthesise(robot.reference_shape(), vswim.FourierStroke(cos, sin), eps, samples)
+            if solve is None:
                 return jnp.sum(shape.q) + jnp.sum(shape.q_rate)
-            if upto == "resistance":
-                b = jax.vmap(robot.body_positions)(shape.q)
-                res = jax.vmap(lambda x: resistance_matrix(hydro, x, robot.drag_radii(),
-                                                           robot.delta))(b)  # fmt: skip
-                return jnp.sum(res)
-            if upto == "normal equations":  # instantaneous up to, not including, the solve
-
-                def normal(q, dq):
-                    b, v_shape = jax.jvp(robot.body_positions, (q,), (dq,))
-                    res = resistance_matrix(hydro, b, robot.drag_radii(), robot.delta)
-                    modes = rigid_modes(b)
-                    modes_r = modes.T @ res
-                    return jnp.sum(modes_r @ modes) + jnp.sum(modes_r @ v_shape.reshape(-1))
-
-                return jnp.sum(jax.vmap(normal)(shape.q, shape.q_rate))
-            inst = jax.vmap(lambda q, dq: instantaneous(robot, q, dq, hydro))(
-                shape.q, shape.q_rate)  # fmt: skip
+            inst = jax.vmap(lambda q, dq: solve(robot, q, dq, hydro))(shape.q, shape.q_rate)
             return jnp.mean(inst.body_velocity[:, 0]) + jnp.mean(inst.power)
 
         fns = {}
-        for upto in ("synthesis", "resistance", "normal equations", "instantaneous"):
-            f = jax.jit(jax.vmap(lambda *a, u=upto: parts(*a, upto=u)))
-            fns[upto] = lambda f=f: f(*jargs)
+        solvers = {"synthesis": None, "synthesis + closed-form solve": mirror_instantaneous,
+                   "synthesis + general 6x6 solve": instantaneous_general}  # fmt: skip
+        for name, solve in solvers.items():
+            f = jax.jit(jax.vmap(lambda *a, s=solve: parts(*a, solve=s)))
+            fns[name] = lambda f=f: f(*jargs)
         full = vswim_batched(hydro, samples)
         fns["simulate (drift, power)"] = lambda f=full: f(*jargs)
         every = jax.jit(jax.vmap(lambda *a, h=hydro: jax.tree_util.tree_map(
@@ -329,7 +330,7 @@ def breakdown(cfg) -> list[dict]:
             t = times[name]["median"]
             rows.append({"hydro": hydro, "B": batch, "N": samples, "part": name,
                          "time_s": times[name], "fraction_of_simulate": t / ref})  # fmt: skip
-            print(f"  {hydro:5s} {name:26s} {_us(times[name]):>14s}  {t / ref:6.1%} of simulate")
+            print(f"  {hydro:5s} {name:30s} {_us(times[name]):>14s}  {t / ref:6.1%} of simulate")
     return rows
 
 
@@ -391,7 +392,64 @@ def targets(results) -> dict:
     if eff:
         x = eff[0]["scipy_over_vswim"]["median"]
         out[">= 20x scipy, 8-mode problem, cold"] = {"worst": x, "met": x >= 20}
+        x = eff[0]["scipy_over_vswim_disk_cache"]["median"]
+        out["(>= 20x scipy, 8-mode, disk cache)"] = {"worst": x, "met": x >= 20}
     return out
+
+
+def _cell(stats: dict, fmt: str = ".2f") -> str:
+    return f"{stats['median']:{fmt}} [{stats['min']:{fmt}}-{stats['max']:{fmt}}]"
+
+
+def markdown(results: dict) -> str:
+    """The README's table: every ratio as median [min-max] over the repeats."""
+    m = results["machine"]
+    lines = [
+        f"Measured with `{results['command']}` on {m['cpu']} ({m['cores']} cores, load "
+        f"{m['load_average_start'][0]:.2f} at start), jax {m['versions']['jax']}, numba "
+        f"{m['versions']['numba']}, scipy {m['versions']['scipy']}; median [min-max] of "
+        f"{results['settings']['repeats']} round-robin repeats.",
+        "",
+        "| measurement | vswim | baseline | ratio | target |",
+        "|---|---|---|---|---|",
+    ]
+    for r in results["forward"]:
+        if r["B"] < 1024:
+            continue
+        size = f"B={r['B']}, N={r['N']}"
+        vs = f"{r['vswim_samples_per_s'] / 1e6:.1f} M samples/s"
+        lines.append(f"| forward `{r['hydro']}`, {size} | {vs} | NumPy "
+                     f"{r['numpy_samples_per_s'] / 1e6:.2f} M/s | "
+                     f"{_cell(r['speedup_vs_numpy'], '.0f')}x | >= 5x |")  # fmt: skip
+        if "fraction_of_numba" in r:
+            lines.append(f"| forward `{r['hydro']}`, {size} | {vs} | numba closed form "
+                         f"{r['numba_samples_per_s'] / 1e6:.1f} M/s | "
+                         f"{_cell(r['fraction_of_numba'])}x | >= 0.5x |")  # fmt: skip
+    for r in results["gradient"]:
+        lines.append(f"| gradient / forward, `{r['hydro']}`, B={r['B']} | "
+                     f"{1e3 * r['gradient_s']['median']:.3g} ms | "
+                     f"{1e3 * r['forward_s']['median']:.3g} ms | "
+                     f"{_cell(r['gradient_over_forward'])}x | <= 4x |")  # fmt: skip
+    for r in results["optimum"]:
+        v, d, s = r["vswim"], r["vswim_disk_cache"], r["scipy"]
+        lines.append(f"| time to optimum `{r['problem']}`, cold (compile included) | "
+                     f"{v['wall_s']:.2f} s | SciPy L-BFGS-B + FD {s['wall_s']:.2f} s | "
+                     f"{_cell(r['scipy_over_vswim'])}x | >= 20x (8-mode) |")  # fmt: skip
+        lines.append(f"| time to optimum `{r['problem']}`, compiled programs on disk | "
+                     f"{d['wall_s']:.2f} s | {s['wall_s']:.2f} s | "
+                     f"{_cell(r['scipy_over_vswim_disk_cache'])}x | |")  # fmt: skip
+        if "scipy_over_vswim_warm" in r:
+            lines.append(f"| time to optimum `{r['problem']}`, in-process, compiled | "
+                         f"{v['warm_s']:.3f} s | {s['wall_s']:.2f} s | "
+                         f"{_cell(r['scipy_over_vswim_warm'], '.0f')}x | |")  # fmt: skip
+    per_sample = [r["ns_per_sample"] for r in results["scaling"] if r["B"] >= 64]
+    if per_sample:
+        lines.append(f"| forward cost per sample over N, K, B (B >= 64) | "
+                     f"{min(per_sample):.0f}-{max(per_sample):.0f} ns | | | flat |")  # fmt: skip
+        compile_s = [r["compile_s"] for r in results["scaling"]]
+        lines.append(f"| compile time of a batched simulate | {min(compile_s):.2f}-"
+                     f"{max(compile_s):.2f} s | | | |")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> None:
@@ -444,7 +502,10 @@ def main(argv=None) -> None:
                     v.pop("per_repeat", None)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=1) + "\n")
-    print(f"\nwrote {args.json} in {results['total_s']:.1f} s")
+    table = markdown(results)
+    args.json.with_suffix(".md").write_text(table)
+    print(f"\n{table}\nwrote {args.json} and {args.json.with_suffix('.md')} in "
+          f"{results['total_s']:.1f} s")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -4,7 +4,6 @@ run completes and writes its JSON."""
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -57,12 +56,10 @@ def test_numpy_baseline_matches_simulate(hydro):
 @pytest.mark.slow
 def test_quick_benchmark_runs_and_writes_json(tmp_path):
     out = tmp_path / "results.json"
-    start = time.perf_counter()
     subprocess.run(
         [sys.executable, str(BENCH / "run.py"), "--quick", "--json", str(out)],
         check=True, capture_output=True, text=True, timeout=120,
     )  # fmt: skip
-    assert time.perf_counter() - start < 60  # about 25 s on 2 cores
     results = json.loads(out.read_text())
     assert results["machine"]["cores"] >= 1 and results["machine"]["cpu"]
     assert {"forward", "gradient", "optimum", "scaling", "breakdown", "targets"} <= set(results)

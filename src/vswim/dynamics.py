@@ -40,7 +40,7 @@ from vswim.hydrodynamics import (
     pair_coefficients,
     self_coefficient,
 )
-from vswim.stroke import FourierStroke, synthesise
+from vswim.stroke import FourierStroke, sample_times, synthesise
 
 __all__ = [
     "Instant",
@@ -234,42 +234,47 @@ def _clearance(robot: Robot, b: jax.Array) -> jax.Array:
     return jnp.min(jnp.stack(gaps))
 
 
-def _phase_integral(rate_hat: jax.Array, shift: jax.Array, tau: jax.Array) -> jax.Array:
-    """``int_0^tau exp(i shift s) f(s) ds`` for ``f`` given by its FFT ``rate_hat / N``.
+def _phase_integral(rate_hat: jax.Array, shift: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``int_0^tau exp(i shift s) f(s) ds`` at the sample phases ``tau_j`` and at ``2 pi``,
+    for ``f`` given by its FFT ``rate_hat / N``.
 
-    Exact for a trigonometric polynomial of degree below ``N / 2``: each mode
-    ``exp(i k s)`` integrates to ``(exp(i mu tau) - 1) / (i mu)`` with ``mu = k + shift``
-    (``tau`` when ``mu = 0``). The Nyquist mode of an even ``N`` is dropped.
+    Exact for a trigonometric polynomial of degree below ``N / 2``: each mode ``exp(i k s)``
+    integrates to ``(exp(i mu tau) - 1) / (i mu)`` with ``mu = k + shift`` (``tau`` when
+    ``mu = 0``). Since ``exp(i mu tau_j) = exp(i shift tau_j) exp(i k tau_j)``, the sum over
+    modes is one inverse FFT: ``O(N log N)``. The Nyquist mode of an even ``N`` is dropped.
     """
     n = rate_hat.shape[0]
     k_np = np.fft.fftfreq(n, d=1.0 / n)
-    k = jnp.asarray(k_np)
     keep = jnp.asarray(np.abs(k_np) < n / 2, dtype=jnp.float64)
-    mu = k + shift
+    c = keep * rate_hat / n
+    mu = jnp.asarray(k_np) + shift
     small = jnp.abs(mu) < 1e-9
-    mu_safe = jnp.where(small, 1.0, mu)
-    phase = 1j * mu_safe[None, :] * tau[:, None]
-    kernel = jnp.where(
-        small[None, :],
-        tau[:, None] + 0.5j * mu[None, :] * tau[:, None] ** 2,
-        jnp.expm1(phase) / (1j * mu_safe[None, :]),
-    )
-    return kernel @ (keep * rate_hat / n)
+    d = jnp.where(small, 0.0, c / (1j * jnp.where(small, 1.0, mu)))
+    # modes with mu ~ 0 integrate to tau + i mu tau^2 / 2
+    linear = jnp.sum(jnp.where(small, c, 0.0))
+    quadratic = 0.5j * jnp.sum(jnp.where(small, c * mu, 0.0))
+    tau = sample_times(n)
+    d_sum = jnp.sum(d)
+    at_samples = (
+        jnp.exp(1j * shift * tau) * (n * jnp.fft.ifft(d)) - d_sum
+        + linear * tau + quadratic * tau**2
+    )  # fmt: skip
+    period = 2.0 * np.pi
+    at_period = jnp.expm1(1j * shift * period) * d_sum + linear * period + quadratic * period**2
+    return at_samples, at_period
 
 
 def _lab_frame(b: jax.Array, w: jax.Array, tau: jax.Array):
-    """Heading, origin path and sphere positions in the lab frame from body-frame velocities."""
+    """Heading, origin path and sphere positions in the lab frame from body-frame velocities
+    sampled at the uniform phases ``tau``."""
     n = tau.shape[0]
     omega_hat = jnp.fft.fft(w[:, 2])
     mean_rate = jnp.real(omega_hat[0]) / n
-    heading = jnp.real(_phase_integral(omega_hat, jnp.zeros(()), tau))
+    heading = jnp.real(_phase_integral(omega_hat, jnp.zeros(()))[0])
     # With alpha = mean_rate * tau + alpha~, the lab velocity exp(i alpha) u is
     # exp(i mean_rate tau) times the periodic exp(i alpha~) u, integrated mode by mode.
     periodic = jnp.exp(1j * (heading - mean_rate * tau)) * (w[:, 0] + 1j * w[:, 1])
-    periodic_hat = jnp.fft.fft(periodic)
-    origin = _phase_integral(periodic_hat, mean_rate, tau)
-    full = jnp.asarray([2.0 * np.pi])
-    end = _phase_integral(periodic_hat, mean_rate, full)[0]
+    origin, end = _phase_integral(jnp.fft.fft(periodic), mean_rate)
     spheres = origin[:, None] + jnp.exp(1j * heading)[:, None] * (b[..., 0] + 1j * b[..., 1])
     positions = jnp.stack([jnp.real(spheres), jnp.imag(spheres)], axis=-1)
     displacement = jnp.stack([jnp.real(end), jnp.imag(end)])
