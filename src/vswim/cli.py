@@ -31,7 +31,11 @@ import io  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import os  # noqa: E402
+import shlex  # noqa: E402
+import signal  # noqa: E402
 import sys  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
 import zipfile  # noqa: E402
 from collections.abc import Callable, Mapping, Sequence  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -43,7 +47,7 @@ import optax  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim import analytic, objectives  # noqa: E402
+from vswim import analytic, checkpoint, objectives  # noqa: E402
 from vswim.config import (  # noqa: E402
     Config,
     ConfigError,
@@ -54,7 +58,16 @@ from vswim.config import (  # noqa: E402
     load_config,
 )
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii  # noqa: E402
-from vswim.optimise import OptimisationResult, StepReport, optimise  # noqa: E402
+from vswim.optimise import (  # noqa: E402
+    FAILURES,
+    LoopState,
+    OptimisationError,
+    OptimisationResult,
+    Optimiser,
+    StepReport,
+    optimise,
+    state_template,
+)
 from vswim.plots import (  # noqa: E402
     CONVERGENCE,
     FIGURES,
@@ -66,6 +79,8 @@ from vswim.plots import (  # noqa: E402
 __all__ = ["build_parser", "main"]
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+#: ``vswim run``'s default seconds between checkpoints (``--checkpoint-every``).
+_CHECKPOINT_SECONDS = 10.0
 
 _UNITS = {
     "length": "L (mean arm length)",
@@ -173,7 +188,16 @@ Files written to DIR (each atomically: a partial file is never left behind):
 {_FILES_EVALUATE}
                    (result.npz also: loss_history, grad_norm_history, per step and start)
   {CONVERGENCE}  objective, distance to the best value and gradient norm per step, for
-                   every start"""
+                   every start
+  {checkpoint.NAME}   the optimiser's whole state (see vswim.checkpoint), written durably
+                   after the start, every --checkpoint-every seconds, on SIGINT or SIGTERM and
+                   at the end; `vswim run CONFIG --resume DIR` continues from it and writes
+                   the same result.json as an uninterrupted run
+
+A start whose update lands on a non-finite objective or gradient, or on an infeasible stroke
+(spheres overlapping, an arm not positive), is frozen at its last good iterate, left out of
+the result and named in a warning; if every start fails, nothing is written but the
+checkpoint (exit status 1)."""
 
 _RUN_EPILOG = """\
 examples:
@@ -181,9 +205,15 @@ examples:
   vswim run configs/paper_codesign.toml --out /tmp/cd     # writes to /tmp/cd
   vswim run configs/finite_amplitude.toml --steps 30 --starts 2 --no-figures
 
-The same config and seed give a byte-identical result.json (it holds no timestamps).
+  vswim run configs/default.toml --out r   # interrupted with Ctrl-C (progress is saved) ...
+  vswim run configs/default.toml --resume r   # ... continues, and gives the same files
+
+The same config and seed give a byte-identical result.json (it holds no timestamps), also
+when the run was interrupted (Ctrl-C, SIGTERM or even SIGKILL) and resumed.
 exit status: 0 success (also when an [expect] check fails: look for FAILED), 2 usage or
-configuration error (nothing is written), 1 other failure (e.g. no feasible starting point)."""
+configuration error (nothing is written; also a --resume whose checkpoint is missing or was
+written for another config), 1 other failure (e.g. no feasible starting point, or every start
+failed), 130 interrupted by SIGINT (143: SIGTERM) after saving a checkpoint."""
 
 
 _REPRODUCE_DESCRIPTION = """\
@@ -237,6 +267,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
+
+
 def _add_output_options(command: argparse.ArgumentParser) -> None:
     command.add_argument(
         "config", metavar="CONFIG", help="TOML config file, e.g. configs/default.toml"
@@ -285,6 +326,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         type=_positive_int,
         help="number of starting points (overrides [optimiser] starts)",
+    )
+    run.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the interrupted run whose output folder is DIR from DIR/"
+        f"{checkpoint.NAME} (CONFIG must be the same; the run's --steps, --starts and "
+        "--no-figures are taken from the checkpoint) and write the results to DIR",
+    )
+    run.add_argument(
+        "--checkpoint-every",
+        metavar="SECONDS",
+        type=_non_negative_float,
+        default=_CHECKPOINT_SECONDS,
+        help=f"seconds between checkpoints (default {_CHECKPOINT_SECONDS:g}; 0: after every "
+        "step); one is also written after the start, on SIGINT or SIGTERM, and at the end",
     )
     run.set_defaults(handler=_run)
     evaluate = commands.add_parser(
@@ -703,7 +759,7 @@ def _mode_one(stroke: vswim.FourierStroke) -> dict[str, Any]:
 def _history_entry(kind: str, opt: OptimisationResult, origins: Sequence[str]) -> dict[str, Any]:
     """Per step: the best scaled objective over the starts that did not fail, and the
     gradient norm of the start that is best at that step; per start: the full curves, the final
-    value and the flags."""
+    value, the flags and, for a failed start, why and at which step it was frozen."""
     objective = _objective_of_loss(kind, opt.loss_history)
     loss = np.where(opt.failed[None, :], np.inf, np.asarray(opt.loss_history))
     loss = np.where(np.isfinite(loss), loss, np.inf)
@@ -721,6 +777,8 @@ def _history_entry(kind: str, opt: OptimisationResult, origins: Sequence[str]) -
                 "final_scaled_value": float(final[b]),
                 "converged": bool(opt.converged[b]),
                 "failed": bool(opt.failed[b]),
+                "failure": FAILURES[int(opt.failure[b])] if opt.failed[b] else None,
+                "failure_step": int(opt.failure_step[b]) if opt.failed[b] else None,
             }
             for b in range(len(origins))
         ],
@@ -777,25 +835,252 @@ def _expect_entry(
     return checks
 
 
-def _run(args: argparse.Namespace) -> int:
-    """``vswim run``: validate the config, optimise from all starts at once, re-simulate the
-    best robot and stroke with :func:`vswim.simulate`, check ``[expect]``, and write
-    result.json, result.npz and the figures. Config errors propagate as :class:`ConfigError`."""
-    cfg = _with_overrides(load_config(args.config), args)
-    out = _output_dir(args, cfg)
-    figures = cfg.output.figures and not args.no_figures
-    problem, optimiser = build_problem(cfg), build_optimiser(cfg)
-    kind = problem.objective
-    params, origins = _starting_points(cfg, problem)
+class _Signals:
+    """SIGINT and SIGTERM during ``vswim run``. The first only records :attr:`signum`, which the
+    checkpointer looks at after every step (it then saves the state and stops the run); a
+    second one raises ``KeyboardInterrupt`` at once. Installed only in the main thread."""
 
-    progress = _Progress(kind, optimiser.steps, cfg.optimiser.starts)
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _Signals:
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+
+class _StopSignalError(Exception):
+    """Raised by :class:`_Checkpointer` after saving the state, when a signal asked to stop."""
+
+
+class _Checkpointer:
+    """``on_step`` of :func:`vswim.optimise.optimise`: writes ``DIR/checkpoint.npz`` after the
+    start, whenever ``every`` seconds have passed since the last one, and when a signal asked
+    to stop (then raises :class:`_StopSignalError`)."""
+
+    def __init__(self, out: Path, meta: Mapping[str, Any], every: float, signals: _Signals):
+        self.path, self.meta, self.every, self.signals = out / checkpoint.NAME, meta, every, signals
+        self.step: int | None = None  # step of the last checkpoint written
+        self.last = time.monotonic()
+
+    def write(self, state: LoopState) -> None:
+        if self.step == state.step:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        checkpoint.write(self.path, state, self.meta)
+        self.step, self.last = state.step, time.monotonic()
+
+    def __call__(self, state: LoopState) -> None:
+        stop = self.signals.signum is not None
+        if stop or state.step == 0 or time.monotonic() - self.last >= self.every:
+            self.write(state)
+        if stop:
+            raise _StopSignalError
+
+    def resume_hint(self, config: str) -> str:
+        """Where the last checkpoint is and how to continue from it (part of one line)."""
+        if self.step is None:
+            return "no checkpoint was written yet: nothing to resume, run it again"
+        out = shlex.quote(str(self.path.parent))
+        return (
+            f"step {self.step} is saved in {self.path}; continue with: "
+            f"vswim run {shlex.quote(config)} --resume {out}"
+        )
+
+
+def _json_normal(value: Any) -> Any:
+    """``value`` as JSON would give it back (tuples become lists)."""
+    return json.loads(json.dumps(value))
+
+
+def _first_difference(stored: Any, here: Any, where: str = "") -> str | None:
+    """The first key at which two config dicts differ, as ``[section] key = A there, B here``."""
+    if isinstance(stored, dict) and isinstance(here, dict):
+        for key in [*stored, *(k for k in here if k not in stored)]:
+            inner = f"[{key}]" if not where else f"{where} {key}"
+            found = _first_difference(stored.get(key), here.get(key), inner)
+            if found is not None:
+                return found
+        return None
+    if stored == here:
+        return None
+
+    def show(value: Any) -> str:
+        return "unset" if value is None else json.dumps(value)
+
+    return f"{where} = {show(stored)} in the checkpoint, {show(here)} here"
+
+
+def _resume_header(args: argparse.Namespace) -> dict[str, Any] | None:
+    """For ``--resume DIR``: DIR's checkpoint header, after setting ``--out DIR`` and the
+    interrupted run's ``--steps``, ``--starts`` and ``--no-figures`` (where not given)."""
+    if args.resume is None:
+        return None
+    if not args.resume:
+        raise _UsageError("--resume DIR must not be empty")
+    if args.out is not None and Path(args.out) != Path(args.resume):
+        raise _UsageError(
+            f"--out {args.out!r} and --resume {args.resume!r} differ: a resumed run writes to "
+            "the folder it resumes"
+        )
+    args.out = args.resume
     try:
-        opt = optimise(problem, params, optimiser, progress=progress)
-    except FloatingPointError as err:
-        return _fail(str(err), EXIT_FAILURE)
-    finally:
-        progress.close()
+        header = checkpoint.read_header(Path(args.resume) / checkpoint.NAME)
+    except checkpoint.CheckpointError as err:
+        raise _UsageError(f"cannot resume: {err}") from None
+    overrides = header.get("overrides") or {}
+    for key in ("steps", "starts"):
+        if getattr(args, key) is None:
+            setattr(args, key, overrides.get(key))
+    args.no_figures = args.no_figures or bool(header.get("no_figures"))
+    return header
 
+
+def _check_resumable(header: Mapping[str, Any], meta: Mapping[str, Any], where: Path) -> None:
+    """Refuse (usage error) to resume a checkpoint written for another config or versions."""
+    difference = _first_difference(header.get("config"), _json_normal(meta["config"]))
+    if difference is not None:
+        raise _UsageError(
+            f"cannot resume {str(where)!r}: its checkpoint was written for another config "
+            f"({difference}); run without --resume to start afresh"
+        )
+    stored = header.get("versions") or {}
+    if stored != meta["versions"]:
+        there = ", ".join(f"{k} {v}" for k, v in sorted(stored.items()))
+        here = ", ".join(f"{k} {v}" for k, v in sorted(meta["versions"].items()))
+        raise _UsageError(
+            f"cannot resume {str(where)!r}: its checkpoint was written by {there}, this is "
+            f"{here}; the continued run would not be bit-identical"
+        )
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``vswim run``: validate the config, optimise from all starts at once (checkpointing the
+    loop; see :func:`_optimise_run`), re-simulate the best robot and stroke with
+    :func:`vswim.simulate`, check ``[expect]``, and write result.json, result.npz and the
+    figures. Config errors propagate as :class:`ConfigError`, bad ``--resume`` as
+    :class:`_UsageError`."""
+    with _Signals() as signals:
+        checkpointer: _Checkpointer | None = None
+        try:
+            header = _resume_header(args)
+            cfg = _with_overrides(load_config(args.config), args)
+            out = _output_dir(args, cfg)
+            problem, optimiser = build_problem(cfg), build_optimiser(cfg)
+            params, origins = _starting_points(cfg, problem)
+            meta = {
+                "command": "run",
+                "config_file": str(args.config),
+                "config": cfg.to_dict(),
+                "overrides": {"steps": args.steps, "starts": args.starts},
+                "no_figures": bool(args.no_figures),
+                "origins": origins,
+                "versions": _versions(),
+            }
+            resume = None
+            if header is not None:
+                _check_resumable(header, meta, out)
+                template = state_template(problem, params, optimiser, int(header["step"]))
+                try:
+                    resume = checkpoint.read(out / checkpoint.NAME, template)
+                except checkpoint.CheckpointError as err:
+                    raise _UsageError(f"cannot resume: {err}") from None
+            checkpoint.remove_stale_temporaries(out)
+            checkpointer = _Checkpointer(out, meta, args.checkpoint_every, signals)
+            opt = _optimise_run(args, cfg, out, problem, optimiser, params, origins,
+                                resume, checkpointer)  # fmt: skip
+            if isinstance(opt, int):
+                return opt
+        except KeyboardInterrupt:  # a second signal: stop at once
+            hint = checkpointer.resume_hint(args.config) if checkpointer else "nothing saved"
+            print(f"vswim: interrupted; {hint}", file=sys.stderr)
+            return 128 + (signals.signum or signal.SIGINT)
+    # the optimisation is finished and saved: the results are written whatever comes
+    try:
+        return _write_run(args, cfg, out, problem, origins, opt)
+    except KeyboardInterrupt:
+        print(
+            "vswim: interrupted while writing the results; "
+            + checkpointer.resume_hint(args.config),
+            file=sys.stderr,
+        )
+        return 128 + signal.SIGINT
+
+
+def _optimise_run(
+    args: argparse.Namespace,
+    cfg: Config,
+    out: Path,
+    problem: objectives.Problem,
+    optimiser: Optimiser,
+    params: dict[str, jax.Array],
+    origins: list[str],
+    resume: LoopState | None,
+    checkpointer: _Checkpointer,
+) -> OptimisationResult | int:
+    """Optimise with a progress bar and checkpoints; the result, or the exit status of a run
+    that was stopped (by a signal: 128 + its number, after saving) or failed (1)."""
+    progress = _Progress(problem.objective, optimiser.steps, cfg.optimiser.starts)
+    if resume is not None:
+        progress.bar.update(resume.step)
+    try:
+        opt = optimise(
+            problem, params, optimiser, progress=progress, resume=resume, on_step=checkpointer
+        )
+        checkpointer.write(opt.state)
+    except _StopSignalError:
+        progress.close()
+        hint = checkpointer.resume_hint(args.config)
+        print(f"vswim: interrupted; {hint}", file=sys.stderr)
+        return 128 + (checkpointer.signals.signum or signal.SIGINT)
+    except OptimisationError as err:
+        progress.close()
+        if err.state is None:
+            return _fail(str(err), EXIT_FAILURE)
+        try:
+            checkpointer.write(err.state)
+        except OSError as write_err:
+            return _fail(f"{err}; cannot save the last good iterates: {write_err}", EXIT_FAILURE)
+        return _fail(
+            f"{err}; nothing is written but the last good iterates, in {checkpointer.path}",
+            EXIT_FAILURE,
+        )
+    except OSError as err:
+        progress.close()
+        return _fail(f"cannot write the checkpoint {str(checkpointer.path)!r}: {err}", EXIT_FAILURE)
+    progress.close()
+    for line in opt.state.failures(origins):
+        print(f"vswim: warning: {line}; that start is left out of the result", file=sys.stderr)
+    if checkpointer.signals.signum is not None:
+        hint = checkpointer.resume_hint(args.config)
+        print(f"vswim: interrupted before writing the results; {hint}", file=sys.stderr)
+        return 128 + checkpointer.signals.signum
+    return opt
+
+
+def _write_run(
+    args: argparse.Namespace,
+    cfg: Config,
+    out: Path,
+    problem: objectives.Problem,
+    origins: list[str],
+    opt: OptimisationResult,
+) -> int:
+    """Simulate the best start again, check ``[expect]``, write the results, print the summary."""
+    figures = cfg.output.figures and not args.no_figures
+    kind = problem.objective
     robot, stroke = _concrete(*objectives.decode(problem, opt.best_params))
     try:
         result = vswim.simulate(
@@ -810,6 +1095,7 @@ def _run(args: argparse.Namespace) -> int:
     analytic_entry = _analytic_entry(problem, robot, value, mode_one)
     checks = _expect_entry(cfg, robot, scaled, mode_one, analytic_entry)
     names = ["result.json", "result.npz", *((*FIGURES, CONVERGENCE) if figures else ())]
+    names.append(checkpoint.NAME)
 
     stroke_entry = _stroke_entry(cfg, robot, stroke) | {"family": problem.stroke}
     if mode_one is not None:

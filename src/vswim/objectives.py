@@ -31,6 +31,25 @@ differentiated implicitly).
 
 Objectives are scaled to order one for the optimiser: ``V / (eps^2 delta)`` and
 ``E / (eps^2 delta^2)``, the paper's natural units.
+
+Feasibility (DESIGN.md §4: spheres must not overlap, arms stay positive) is part of the
+formulation rather than something an iterate may violate: ``Phi``, ``rho`` and the phase are
+boxed by the reparameterisation, and the loss is ``+inf`` wherever, at some sample, two sphere
+surfaces touch (clearance ``g = |x_nu - x_mu| - a_nu - a_mu <= 0``) or an arm is not positive
+(an arm shorter than its spheres' radii makes them overlap, and the angle leaving ``(0, pi)``
+makes spheres 1 and 2 overlap, so the clearance covers all three). A line search treats such a
+point as outside the domain and shortens its step; the optimiser freezes any start that lands
+on one anyway (:mod:`vswim.optimise`).
+
+That keeps the spheres apart, but arbitrarily close: an amplitude budget bounds the mean square
+excursion ``<l~^2 + phi~^2>``, not the peak one, so at large ``eps`` the best loop may dip an
+arm far down (``configs/finite_amplitude.toml``: to ``l = 0.16 L``, a gap of ``0.07 L``), where
+the far-field models (``paper``, ``oseen``, ``rpy``, no lubrication) are least accurate. No
+margin is imposed by default, since any margin is a modelling choice that changes the optimum;
+``Problem.min_clearance = c`` adds the barrier ``mean over samples of ((c - g) / g)^2`` for
+``g < c`` (zero where every gap is at least ``c``, infinite as a gap closes) to the scaled loss.
+An optimum pressed against it keeps a gap a little below ``c``; ``Evaluation.clearance`` says
+how much.
 """
 
 from __future__ import annotations
@@ -94,6 +113,9 @@ class Problem:
         geometry: the optimised geometry parameters, a tuple from :data:`GEOMETRY`.
         modes: number ``K`` of Fourier modes of a ``"fourier"`` stroke.
         hydro: hydrodynamic model; samples: phases per period.
+        min_clearance: the gap ``c`` between sphere surfaces (units of ``L``) below which a
+            barrier ``((c - g) / g)^2``, averaged over the samples, is added to the scaled loss;
+            0 (the default) adds none (see the module docstring).
     """
 
     robot: VRobot | LinearRobot
@@ -109,6 +131,7 @@ class Problem:
     modes: int = static_field(default=1)
     hydro: str = static_field(default="paper")
     samples: int = static_field(default=64)
+    min_clearance: float = static_field(default=0.0)
 
     def __post_init__(self) -> None:
         require_x64("vswim.objectives.Problem")
@@ -142,6 +165,10 @@ class Problem:
             raise ValueError(f'budget applies only to stroke = "fourier", not "{self.stroke}"')
         if not isinstance(self.modes, int) or self.modes < 1:
             raise ValueError(f"modes must be an integer >= 1, got {self.modes!r}")
+        c = self.min_clearance
+        if isinstance(c, bool) or not (isinstance(c, (int, float)) and 0 <= c < 1):
+            raise ValueError(f"min_clearance must be a number in [0, 1) (units of L), got {c!r}")
+        object.__setattr__(self, "min_clearance", float(self.min_clearance))
         object.__setattr__(self, "eps", as_float64("eps", self.eps))
         object.__setattr__(self, "budget_value", as_float64("budget_value", self.budget_value))
         for name in ("Phi_bounds", "rho_bounds"):
@@ -279,7 +306,9 @@ class Evaluation(NamedTuple):
     """An objective evaluated at one point.
 
     Attributes:
-        loss: the scaled quantity minimised (``-V``, ``V`` or ``-E`` over :attr:`Problem.scale`).
+        loss: the scaled quantity minimised (``-V``, ``V`` or ``-E`` over :attr:`Problem.scale`,
+            plus the clearance barrier if :attr:`Problem.min_clearance` is set); ``+inf`` where
+            the stroke is infeasible (clearance or an arm length not positive at a sample).
         value: the objective itself, unscaled (``V`` in ``L omega`` or ``E``).
         drift, power, efficiency: of the decoded robot and stroke.
         clearance: the smallest gap between sphere surfaces over the period (> 0 if feasible).
@@ -305,15 +334,29 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
         problem.objective
     ]
     sign = 1.0 if problem.objective == "reverse" else -1.0
+    scaled = sign * value / problem.scale
+    clearance = jnp.min(res.clearance)
+    min_arm = jnp.min(jax.vmap(robot.arm_lengths)(res.shape))
+    if problem.min_clearance > 0:
+        scaled = scaled + _clearance_barrier(res.clearance, problem.min_clearance)
+    feasible = (clearance > 0) & (min_arm > 0)
     return Evaluation(
-        loss=sign * value / problem.scale,
+        loss=jnp.where(feasible, scaled, jnp.inf),
         value=value,
         drift=res.drift,
         power=res.power,
         efficiency=res.efficiency,
-        clearance=jnp.min(res.clearance),
-        min_arm=jnp.min(jax.vmap(robot.arm_lengths)(res.shape)),
+        clearance=clearance,
+        min_arm=min_arm,
     )
+
+
+def _clearance_barrier(gaps: jax.Array, c: float) -> jax.Array:
+    """``mean_j ((c - g_j) / g_j)^2`` over the samples with ``0 < g_j < c``: continuously
+    differentiable, zero for ``g >= c``, unbounded as ``g -> 0``."""
+    inside = (gaps < c) & (gaps > 0)
+    safe = jnp.where(inside, gaps, c)  # no 1/0 in the branch that is not taken
+    return jnp.mean(jnp.where(inside, ((c - safe) / safe) ** 2, 0.0))
 
 
 def loss(problem: Problem, params: dict[str, jax.Array]) -> jax.Array:
