@@ -64,6 +64,15 @@ other sections (``[objective] amplitude`` and ``power``) are filled in, so that 
 (:meth:`Config.to_dict`) states them. Every failure raises :class:`ConfigError` with one line
 naming the file, section, key and what is allowed.
 
+Limits that keep a run within memory and float64: ``samples <= MAX_SAMPLES`` (8192),
+``modes <= MAX_MODES`` (4095), ``starts * samples <= MAX_START_SAMPLES`` (``2^21``),
+``memory <= MAX_MEMORY`` (1000); each stroke simulated (the initial one, and the starting stroke
+of a given ``amplitude`` or ``power`` budget, or of the unit-amplitude ``"phase"`` stroke) must
+satisfy ``eps max |q~| delta >= MIN_RESOLVED`` (``1e-10``), since its drift is that fraction of
+the velocities it averages; the model must dissipate at the configured geometry (a negative
+instantaneous power means that the ``paper`` model's first-order resistance is not positive
+definite there); ``[output] dir`` holds no control characters nor a name over 255 bytes.
+
 To add a section: write a frozen dataclass with ``KEYS``, ``from_table`` and ``to_dict`` like
 those below, add it as a field of :class:`Config` and to :data:`SECTIONS`, and put checks that
 involve other sections in :func:`_validate`.
@@ -95,6 +104,7 @@ from vswim.objectives import (
     Problem,
     asymptotic_reference,
     coefficient_norm,
+    decode,
     initial_parameters,
 )
 from vswim.optimise import OPTIMISERS, Optimiser
@@ -124,6 +134,23 @@ T = TypeVar("T")
 ROBOT_KINDS: tuple[str, ...] = ("v", "linear")
 INITIAL_STROKES: tuple[str, ...] = ("harmonic", "random", "coefficients")
 
+#: Most ``[model] samples``: one period's lab-frame trajectory (:func:`vswim.simulate`) takes
+#: memory and time of order ``samples^2`` (8192 samples: about 2.3 GB and 9 s on a 2-core CPU).
+MAX_SAMPLES: int = 8192
+#: Most ``[stroke] modes``: ``K`` modes need ``samples >= 2 K + 1``.
+MAX_MODES: int = (MAX_SAMPLES - 1) // 2
+#: Most ``[optimiser] starts`` times ``[model] samples``: ``vswim run`` optimises every start
+#: at once, holding each sample of each start in memory (about 2 kB each with its gradient).
+MAX_START_SAMPLES: int = 2**21
+#: Most ``[optimiser] memory``: L-BFGS keeps ``2 memory`` vectors the size of the parameters.
+MAX_MEMORY: int = 1000
+#: Least ``a delta``, ``a`` the stroke's largest excursion ``eps max |q~|``: the drift, of order
+#: ``a^2 delta``, is a fraction ``a delta`` of the velocities it averages, and float64 rounds
+#: those to about ``1e-16``, so below this the drift's relative error exceeds about ``1e-6``.
+MIN_RESOLVED: float = 1e-10
+#: Longest file name (one path component, in bytes) most file systems allow.
+_NAME_MAX = 255
+
 
 class ConfigError(ValueError):
     """A config file cannot be read or is invalid. The message is one line: file, section, key."""
@@ -147,7 +174,7 @@ def _toml(value: Any, limit: int = 60) -> str:
     elif isinstance(value, list):
         text = "[" + ", ".join(_toml(v, limit) for v in value) + "]"
     elif isinstance(value, dict):
-        text = "{" + ", ".join(f"{k} = {_toml(v, limit)}" for k, v in value.items()) + "}"
+        text = "{" + ", ".join(f"{_name(k)} = {_toml(v, limit)}" for k, v in value.items()) + "}"
     else:
         text = str(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -183,6 +210,13 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
+def _name(key: str, limit: int = 40) -> str:
+    """A key or section name as TOML writes it (bare if it can be, else quoted), shortened to
+    about ``limit`` characters."""
+    text = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 @dataclasses.dataclass(frozen=True)
 class _Table:
     """One section of a config file, with typed getters that raise :class:`ConfigError`."""
@@ -193,12 +227,13 @@ class _Table:
 
     def error(self, key: str | None, reason: str) -> ConfigError:
         """A one-line error about ``key`` (or the whole section when ``key`` is ``None``)."""
-        where = f"{self.source}: [{self.section}]"
+        where = f"{self.source}: [{_name(self.section)}]"
         if key is None:
             return ConfigError(_one_line(f"{where}: {reason}"))
         if key in self.data:
-            return ConfigError(_one_line(f"{where} {key} = {_toml(self.data[key])}: {reason}"))
-        return ConfigError(_one_line(f"{where} {key}: {reason}"))
+            value = _toml(self.data[key])
+            return ConfigError(_one_line(f"{where} {_name(key)} = {value}: {reason}"))
+        return ConfigError(_one_line(f"{where} {_name(key)}: {reason}"))
 
     def check_keys(self, valid: tuple[str, ...]) -> None:
         """Reject keys not in ``valid``, suggesting the closest valid one."""
@@ -434,6 +469,12 @@ class StrokeConfig:
             if only != initial:
                 t.forbid(key, f"applies only to initial = {json.dumps(only)}")
         modes = t.get_int("modes", cls.modes)
+        if modes > MAX_MODES:
+            raise t.error(
+                "modes",
+                f"must be at most {MAX_MODES} ([model] samples, at most {MAX_SAMPLES}, must be "
+                "at least 2 K + 1)",
+            )
         seed = t.get_int("seed", cls.seed)
         if not 0 <= seed < 2**63:
             raise t.error("seed", "must be an integer in [0, 2^63) (numpy and JAX random seeds)")
@@ -448,6 +489,8 @@ class StrokeConfig:
             cos, sin = t.get_matrix("cos"), t.get_matrix("sin")
             t.library(lambda: FourierStroke(cos=np.array(cos), sin=np.array(sin)), ("cos", "sin"))
             k = len(cos[0])
+            if k > MAX_MODES:
+                raise t.error("cos", f"must have at most {MAX_MODES} columns (modes K)")
             if "modes" in t.data and modes != k:
                 raise t.error("modes", f"must equal the number of columns of cos and sin, {k}")
             return cls(eps, k, initial, None, None, seed, cos, sin)
@@ -513,7 +556,14 @@ class ModelConfig:
             match = _closest(hydro, MODELS)
             hint = f"; did you mean {json.dumps(match)}?" if match else ""
             raise ConfigError(f"{t.translate(err, ('hydro',), 'hydro')}{hint}") from err
-        return cls(hydro, t.get_int("samples", cls.samples))
+        samples = t.get_int("samples", cls.samples)
+        if samples > MAX_SAMPLES:
+            raise t.error(
+                "samples",
+                f"must be at most {MAX_SAMPLES} (one period's trajectory takes memory of order "
+                "samples^2); a smooth stroke of K modes converges with far fewer than 64 K",
+            )
+        return cls(hydro, samples)
 
     def to_dict(self) -> dict[str, Any]:
         """The section as a TOML-able dict."""
@@ -538,7 +588,15 @@ class OutputConfig:
     def from_table(cls, t: _Table) -> OutputConfig:
         """Read ``[output]``."""
         t.check_keys(cls.KEYS)
-        return cls(t.get_str("dir", cls.dir), t.get_bool("figures", cls.figures))
+        directory = t.get_str("dir", cls.dir)
+        if any(ord(c) < 32 or ord(c) == 127 for c in directory):
+            raise t.error("dir", "must not contain control characters (such as \\n or \\u0000)")
+        for part in Path(directory).parts:
+            if len(part.encode("utf-8", "surrogatepass")) > _NAME_MAX:
+                raise t.error(
+                    "dir", f"each folder name must be at most {_NAME_MAX} bytes long, one is longer"
+                )
+        return cls(directory, t.get_bool("figures", cls.figures))
 
     def to_dict(self) -> dict[str, Any]:
         """The section as a TOML-able dict."""
@@ -719,6 +777,8 @@ class OptimiserConfig:
             raise t.error(key, re.sub(r", got [^;]*$", "", reason)) from err
         if cfg.starts < 1:
             raise t.error("starts", "must be an integer >= 1")
+        if cfg.memory is not None and cfg.memory > MAX_MEMORY:
+            raise t.error("memory", f"must be at most {MAX_MEMORY} (L-BFGS history size)")
         return cfg
 
     def optimiser(self) -> Optimiser:
@@ -921,11 +981,18 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     1. Run :func:`vswim.simulate` once on the configured stroke. This applies simulate's own
        checks of ``eps``, ``samples`` (at least ``2 K + 1``) and ``hydro``, and its
        feasibility check at every one of the configured samples: sphere surfaces must not touch
-       (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive.
+       (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive. The
+       model must dissipate: a negative instantaneous power means that its resistance is not
+       positive definite at this geometry (the ``paper`` model's first-order resistance, for
+       spheres close compared with ``delta``), and then its drift means nothing.
     2. Fill in ``[objective] amplitude`` / ``power`` from the initial stroke where they apply
        and are not given, build the :class:`vswim.objectives.Problem` (which refuses ill-posed
-       combinations) and its starting point from the initial stroke.
-    3. Check that each ``[expect]`` key applies to the problem.
+       combinations) and its starting point from the initial stroke. A given ``amplitude`` or
+       ``power`` must give a feasible starting stroke too.
+    3. Every stroke simulated must move enough for float64 to resolve its drift:
+       ``eps max |q~| delta >= MIN_RESOLVED``.
+    4. ``starts * samples <= MAX_START_SAMPLES``, and each ``[expect]`` key applies to the
+       problem.
     """
     stroke_t, model_t = tables["stroke"], tables["model"]
     try:
@@ -935,10 +1002,13 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
             None,
             f"infeasible with eps = {cfg.stroke.eps!r} and this [robot]: {_one_line(str(err))}",
         ) from err
+    except FloatingPointError as err:
+        raise tables["robot"].error(None, _non_finite(err)) from err
     except (TypeError, ValueError) as err:
         name = str(err).partition(" ")[0]
         table = model_t if name in ModelConfig.KEYS else stroke_t
         raise table.translate(err, ("eps", "hydro", "samples"), None) from err
+    _check_dissipative(cfg, initial, model_t)
 
     o = cfg.objective
     if o.budget == "power" and o.power is None:
@@ -947,8 +1017,112 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
         o = dataclasses.replace(o, amplitude=float(coefficient_norm(build_stroke(cfg))))
     cfg = dataclasses.replace(cfg, objective=o)
     problem = _checked_problem(cfg, tables)
+    _check_budget_start(cfg, problem, initial, tables["objective"])
+    _check_resolved(cfg, build_stroke(cfg), stroke_t, "eps" if cfg.stroke.eps == 0 else None)
+    if cfg.objective.stroke == "phase" and cfg.stroke.eps * cfg.robot.delta < MIN_RESOLVED:
+        raise stroke_t.error("eps", _unresolved(cfg.stroke.eps, cfg.robot.delta, "phase"))
+    work = cfg.optimiser.starts * cfg.model.samples
+    if work > MAX_START_SAMPLES:
+        raise tables["optimiser"].error(
+            "starts",
+            f"times [model] samples = {cfg.model.samples} is {work}; it must be at most "
+            f"{MAX_START_SAMPLES} (every sample of every start is held in memory)",
+        )
     _check_expect(cfg, problem, tables["expect"])
     return cfg
+
+
+def _non_finite(err: Exception) -> str:
+    return (
+        f"simulating this robot with the configured stroke gives non-finite numbers "
+        f"({_one_line(str(err))}): a value is too extreme for float64; bring the radii, rho, "
+        "delta and eps closer to order one"
+    )
+
+
+def _excursion(cfg: Config, stroke: FourierStroke) -> float:
+    """The stroke's largest excursion ``eps max |q~|`` over the configured samples (``L`` or
+    radians), from its coefficients (the shape ``q0 + eps q~`` would round it away)."""
+    tau = 2.0 * np.pi * np.arange(cfg.model.samples) / cfg.model.samples
+    k = np.arange(1, stroke.modes + 1)
+    ktau = tau[:, None] * k[None, :]
+    q = np.cos(ktau) @ np.asarray(stroke.cos).T + np.sin(ktau) @ np.asarray(stroke.sin).T
+    return cfg.stroke.eps * float(np.max(np.abs(q)))
+
+
+def _unresolved(excursion: float, delta: float, what: str) -> str:
+    if excursion == 0:
+        return (
+            f"the {what} does not move (its amplitude eps max |q~| is 0 in float64): nothing "
+            "swims; use eps > 0 and non-zero coefficients"
+        )
+    return (
+        f"the {what} moves by at most {excursion:.3g} (eps max |q~|), so with delta = "
+        f"{delta:.3g} its drift, of order (eps |q~|)^2 delta, is a fraction "
+        f"{excursion * delta:.2g} of the velocities it averages: float64 cannot resolve "
+        f"it; eps max|q~| delta must be at least {MIN_RESOLVED:g}"
+    )
+
+
+def _check_resolved(
+    cfg: Config, stroke: FourierStroke, t: _Table, key: str | None, what: str = "initial stroke"
+) -> None:
+    """Refuse a stroke too small for float64 to resolve its drift (:data:`MIN_RESOLVED`)."""
+    excursion = _excursion(cfg, stroke)
+    if not excursion * cfg.robot.delta >= MIN_RESOLVED:
+        raise t.error(key, _unresolved(excursion, cfg.robot.delta, what))
+
+
+def _check_dissipative(cfg: Config, result: SwimResult, t: _Table) -> None:
+    """Refuse a model that gives a negative instantaneous power (beyond rounding) at the
+    configured geometry: its resistance is not positive definite there."""
+    power = np.asarray(result.instantaneous_power)
+    worst = int(np.argmin(power))
+    if power[worst] < -1e-9 * float(np.max(np.abs(power))):
+        raise t.error(
+            "hydro",
+            f"gives a negative power ({power[worst]:.3g} at tau = "
+            f"{float(result.tau[worst]):.4g}) for this [robot]: the model's resistance is not "
+            f"positive definite at delta = {cfg.robot.delta:.3g} with spheres this close, so "
+            'its drift means nothing; use hydro = "rpy" or a smaller delta',
+        )
+
+
+def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: _Table) -> None:
+    """A given ``[objective] amplitude`` or ``power`` must give a feasible starting stroke that
+    moves enough to be resolved (their defaults are the initial stroke's, checked already)."""
+    o = cfg.objective
+    key = "power" if o.budget == "power" else "amplitude"
+    if key not in t.data or not (o.stroke == "harmonic" or o.budget is not None):
+        return
+    robot, stroke = build_robot(cfg), build_stroke(cfg)
+
+    def run(candidate: FourierStroke) -> SwimResult:
+        return simulate(
+            robot, candidate, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
+        )
+
+    try:
+        if key == "amplitude":
+            start = decode(problem, initial_parameters(problem, stroke))[1]
+            start = FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
+            run(start)
+        else:
+            # the power budget rescales the stroke: P ~ s^2, refined with the simulated power
+            result, scale, start = initial, 1.0, stroke
+            for _ in range(3):
+                if not float(result.power) > 0:
+                    break  # too small to spend any power: refused as unresolved below
+                scale *= math.sqrt(float(o.power) / float(result.power))
+                if not math.isfinite(scale):
+                    raise StrokeInfeasibleError("the stroke would have to grow without bound")
+                start = FourierStroke(cos=scale * stroke.cos, sin=scale * stroke.sin)
+                result = run(start)
+    except StrokeInfeasibleError as err:
+        raise t.error(key, f"the starting stroke it gives is infeasible: {err}") from err
+    except (FloatingPointError, ValueError) as err:
+        raise t.error(key, f"the starting stroke it gives cannot be simulated: {err}") from err
+    _check_resolved(cfg, start, t, key, "starting stroke")
 
 
 def _objective_key(message: str, objective: ObjectiveConfig) -> str | None:
@@ -1027,13 +1201,20 @@ def parse_config(data: Mapping[str, Any], source: str = "<config>") -> Config:
             owners = [s for s, cls in SECTIONS.items() if name in cls.KEYS]
             if owners and not isinstance(value, dict):
                 raise ConfigError(
-                    f"{source}: {name} = {_toml(value)}: keys belong in a section; "
+                    f"{source}: {_name(name)} = {_toml(value)}: keys belong in a section; "
                     f"did you mean [{owners[0]}] {name}?"
                 )
             match = _closest(name, names)
             hint = f"did you mean [{match}]? " if match else ""
             valid = ", ".join(f"[{s}]" for s in names)
-            raise ConfigError(f"{source}: [{name}]: unknown section; {hint}valid sections: {valid}")
+            if not isinstance(value, dict):
+                raise ConfigError(
+                    f"{source}: {_name(name)} = {_toml(value)}: unknown key outside any "
+                    f"section; keys belong in one of the sections {valid}"
+                )
+            raise ConfigError(
+                f"{source}: [{_name(name)}]: unknown section; {hint}valid sections: {valid}"
+            )
         if not isinstance(value, dict):
             raise ConfigError(
                 f"{source}: [{name}]: must be a table (a [{name}] header followed by "
