@@ -88,7 +88,8 @@ class SwimResult(NamedTuple):
     ``forces`` on the spheres in the body frame, ``(N, n, 2)``; ``instantaneous_power``, ``(N,)``;
     ``positions`` of the sphere centres in the lab frame, starting from the body origin at
     ``(0, 0)`` with heading 0, ``(N, n, 2)``; ``heading`` ``alpha``, ``(N,)``; ``clearance``,
-    the smallest gap ``|x_nu - x_mu| - a_nu - a_mu`` between sphere surfaces, ``(N,)``.
+    the smallest gap ``|x_nu - x_mu| - a_nu - a_mu`` between sphere surfaces, ``(N,)``;
+    ``arm_lengths``, ``(N, number of arms)``.
 
     Over the whole period: ``displacement`` of the body origin, ``(2,)``, and ``rotation``.
     """
@@ -106,6 +107,7 @@ class SwimResult(NamedTuple):
     positions: jax.Array
     heading: jax.Array
     clearance: jax.Array
+    arm_lengths: jax.Array
     displacement: jax.Array
     rotation: jax.Array
 
@@ -314,6 +316,7 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, s
         positions=positions,
         heading=heading,
         clearance=jax.vmap(lambda x: _clearance(robot, x))(b),
+        arm_lengths=jax.vmap(robot.arm_lengths)(shape.q),
         displacement=displacement,
         rotation=rotation,
     )
@@ -351,7 +354,8 @@ def simulate(
         PrecisionError: JAX's x64 mode is off.
         ValueError: an argument is out of range (the message names it).
         StrokeInfeasibleError: with concrete inputs, two spheres overlap or an arm length is
-            non-positive at some sample. Under ``jit``/``vmap`` check ``result.clearance > 0``.
+            non-positive at some sample. Under ``jit``/``vmap`` check ``result.clearance > 0``
+            and ``result.arm_lengths > 0``.
     """
     require_x64("vswim.simulate")
     check_model(hydro)
@@ -388,7 +392,7 @@ def simulate(
 
 def _check_feasible(robot: Robot, result: SwimResult) -> None:
     """Raise :class:`StrokeInfeasibleError` or ``FloatingPointError`` for a bad concrete result."""
-    arms = np.asarray(jax.vmap(robot.arm_lengths)(result.shape))
+    arms = np.asarray(result.arm_lengths)
     if np.any(arms <= 0):
         j, i = np.unravel_index(np.argmin(arms), arms.shape)
         raise StrokeInfeasibleError(
