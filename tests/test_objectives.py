@@ -190,3 +190,42 @@ def test_max_drift_at_power_is_the_brute_force_maximum():
         stroke = vswim.FourierStroke(cos=z[0], sin=z[1])
         scale = np.sqrt(p0 / float(analytic.power(1.2, 0.3, 1.0, stroke)))
         assert float(analytic.drift(1.2, 0.3, 1.0, scale, stroke)) <= v_max * (1 + 1e-12)
+
+
+# --- feasibility: +inf outside, an optional clearance barrier inside ---------------------------
+
+
+def test_infeasible_stroke_has_infinite_loss():
+    traced = jax.jit(evaluate)  # concrete inputs would make simulate raise
+    # big spheres (radii 0.2 L) in a narrow V: spheres 1 and 2 overlap
+    pb = problem(robot=vswim.VRobot(0.15, 1.0, 0.3), hydro="rpy")
+    ev = traced(pb, initial_parameters(pb, HARMONIC))
+    assert float(ev.clearance) < 0 and float(ev.loss) == np.inf
+    # an arm length through zero: l = 1 + 1.2 cos(tau)
+    pb = problem(eps=1.2, samples=16)
+    ev = traced(pb, initial_parameters(pb, HARMONIC))
+    assert float(ev.min_arm) < 0 and float(ev.loss) == np.inf
+
+
+def test_clearance_barrier_is_the_documented_formula_and_zero_far_from_contact():
+    base = problem(eps=0.3, hydro="rpy", robot=vswim.VRobot(1.2, 0.3, 0.05))
+    params = initial_parameters(base, HARMONIC)
+    robot, stroke = decode(base, params)
+    gaps = np.asarray(vswim.simulate(robot, stroke, eps=0.3, hydro="rpy", samples=32).clearance)
+    plain = float(evaluate(base, params).loss)
+    # below the smallest gap the barrier is exactly zero
+    far = problem(eps=0.3, hydro="rpy", robot=base.robot, min_clearance=0.99 * gaps.min())
+    assert float(evaluate(far, params).loss) == plain
+    c = 0.5 * (gaps.min() + gaps.max())
+    near = problem(eps=0.3, hydro="rpy", robot=base.robot, min_clearance=c)
+    expected = np.mean(np.where(gaps < c, ((c - gaps) / gaps) ** 2, 0.0))
+    assert expected > 0
+    assert float(evaluate(near, params).loss) - plain == pytest.approx(expected, rel=1e-12)
+    check_grads(jax.jit(lambda u: evaluate(near, {"theta": u}).loss), (params["theta"],),
+                order=1, modes=("rev",))  # fmt: skip
+
+
+@pytest.mark.parametrize("value", [-0.1, 1.0, True, "0.1"])
+def test_min_clearance_out_of_range_is_refused(value):
+    with pytest.raises(ValueError, match=r"min_clearance must be a number in \[0, 1\)"):
+        problem(min_clearance=value)

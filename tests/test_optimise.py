@@ -6,9 +6,17 @@ import numpy as np
 import pytest
 
 import vswim
-from vswim import analytic
+import vswim.optimise as optimise_module
+from vswim import analytic, checkpoint, objectives
 from vswim.objectives import Problem, decode, random_parameters
-from vswim.optimise import Optimiser, _step, optimise
+from vswim.optimise import (
+    LoopState,
+    OptimisationError,
+    Optimiser,
+    _step,
+    optimise,
+    state_template,
+)
 
 LBFGS = Optimiser("lbfgs", steps=200)
 
@@ -195,3 +203,183 @@ def test_deterministic_and_compiled_once(finite_phase):
     pb2 = make(vswim.VRobot(1.1, 0.4, 0.04), 0.15, "drift", "phase", hydro="rpy", samples=32)
     optimise(pb2, random_parameters(pb2, jax.random.key(1), 4), Optimiser("lbfgs", steps=3))
     assert _step._cache_size() == size
+
+
+# --- resuming, and bad iterates ----------------------------------------------------------------
+
+FOURIER = dict(
+    robot=vswim.VRobot(np.pi / 2, 0.15, 0.05), eps=0.3, objective="efficiency", stroke="fourier",
+    budget="amplitude", modes=2, hydro="rpy",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["lbfgs", "adam"])
+def test_resuming_from_any_checkpointed_state_is_bit_identical(name):
+    pb = make(**FOURIER)
+    params = random_parameters(pb, jax.random.key(3), 2)
+    optimiser = Optimiser(name, steps=30, learning_rate=0.05)
+    saved: dict[int, bytes] = {}
+    full = optimise(
+        pb, params, optimiser, on_step=lambda s: saved.update({s.step: checkpoint.encode(s, {})})
+    )
+    assert sorted(saved) == list(range(full.steps_taken + 1)) and full.steps_taken >= 10
+    for k in (0, 1, full.steps_taken // 2, full.steps_taken):
+        state = checkpoint.decode(saved[k], state_template(pb, params, optimiser, k))
+        again = optimise(pb, params, optimiser, resume=state)
+        for a, b in zip(jax.tree.leaves(again.state), jax.tree.leaves(full.state), strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        assert again.best == full.best and again.steps_taken == full.steps_taken
+    # the same state gives the same bytes: the format has no timestamps
+    repeat: dict[int, bytes] = {}
+    optimise(
+        pb, params, optimiser, on_step=lambda s: repeat.update({s.step: checkpoint.encode(s, {})})
+    )
+    assert repeat == saved
+
+
+def test_checkpoint_of_another_problem_is_refused():
+    pb = make(**FOURIER)
+    params = random_parameters(pb, jax.random.key(3), 2)
+    state = optimise(pb, params, Optimiser("lbfgs", steps=2)).state
+    data = checkpoint.encode(state, {})
+    other = make(**(FOURIER | {"modes": 3}))
+    other_params = random_parameters(other, jax.random.key(3), 2)
+    template = state_template(other, other_params, Optimiser("lbfgs", steps=2), state.step)
+    with pytest.raises(checkpoint.CheckpointError, match=r"\.params\['coefficients'\]"):
+        checkpoint.decode(data, template)
+    adam = state_template(pb, params, Optimiser("adam"), state.step)
+    with pytest.raises(checkpoint.CheckpointError, match="another structure"):
+        checkpoint.decode(data, adam)
+    with pytest.raises(checkpoint.CheckpointError, match="not a readable vswim checkpoint"):
+        checkpoint.decode(data[: len(data) // 2], template)
+
+
+@pytest.fixture
+def poison(monkeypatch):
+    """``poison(evaluate)`` makes the optimiser see another objective (a fault injected into
+    ``vswim.optimise``); compiled steps are dropped before and after."""
+
+    def clear():
+        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all):
+            fn.clear_cache()
+
+    def install(fn):
+        monkeypatch.setattr(optimise_module, "evaluate", fn)
+        monkeypatch.setattr(optimise_module, "loss", lambda pb, p: fn(pb, p).loss)
+        clear()
+
+    yield install
+    monkeypatch.undo()
+    clear()
+
+
+def _theta_wall(kind, upper=np.pi):
+    """The true objective, but for ``0.9 < theta = pi sigmoid(u) < upper`` its value is NaN
+    (``kind = "value"``) or its gradient infinite (``"gradient"``)."""
+    u0 = float(np.log(0.9 / (np.pi - 0.9)))
+    u1 = float(np.log(upper / (np.pi - upper))) if upper < np.pi else np.inf
+
+    def bad(u):
+        return (u > u0) & (u < u1)
+
+    @jax.custom_jvp
+    def spike(u):
+        return 0.0 * u
+
+    @spike.defjvp
+    def _(primals, tangents):
+        (u,), (du,) = primals, tangents
+        return 0.0 * u, jnp.where(bad(u), jnp.inf, 0.0) * du
+
+    def evaluate(problem, params):
+        ev = objectives.evaluate(problem, params)
+        if kind == "value":
+            return ev._replace(loss=jnp.where(bad(params["theta"]), jnp.nan, ev.loss))
+        return ev._replace(loss=ev.loss + spike(params["theta"]))
+
+    return evaluate, u0
+
+
+PHASE = dict(robot=vswim.VRobot(1.2, 0.3, 0.05), eps=0.2, objective="drift", stroke="phase",
+             hydro="rpy", samples=15)  # fmt: skip
+BELOW = {"theta": jnp.array([-3.0, -2.5])}  # theta = 0.15, 0.23: both must cross theta = 0.9
+
+
+@pytest.mark.parametrize(("kind", "name"), [("value", "adam"), ("gradient", "adam"),
+                                            ("gradient", "lbfgs")])  # fmt: skip
+def test_non_finite_objective_or_gradient_freezes_the_start_at_its_last_good_iterate(
+    poison, kind, name
+):
+    evaluate, u0 = _theta_wall(kind)
+    poison(evaluate)
+    pb = make(**PHASE)
+    seen: list[LoopState] = []
+    with pytest.raises(OptimisationError, match="every start stopped on a bad iterate") as err:
+        optimise(pb, BELOW, Optimiser(name, steps=60, learning_rate=0.3), on_step=seen.append)
+    state = err.value.state
+    reason = "objective" if kind == "value" else "gradient"
+    assert f"the {reason} is not finite" in str(err.value)
+    assert state.failed.all() and (state.failure == (1 if kind == "value" else 2)).all()
+    # frozen at the last good iterate: finite, short of the wall, history all finite
+    u = np.asarray(state.params["theta"])
+    assert np.isfinite(u).all() and (u <= u0).all()
+    assert np.isfinite(state.loss_history).all() and np.isfinite(state.grad_norm_history).all()
+    for b in range(2):
+        k = int(state.failure_step[b])
+        assert k >= 1 and seen[-1].step >= k
+        # the history of a frozen start repeats its last good row
+        np.testing.assert_array_equal(state.loss_history[k:, b], state.loss_history[k - 1, b])
+
+
+def test_one_start_failing_leaves_the_others_and_is_named(poison):
+    evaluate, _ = _theta_wall("gradient", upper=1.2)
+    poison(evaluate)
+    pb = make(**PHASE)
+    params = {"theta": jnp.array([-3.0, 2.0])}  # theta = 0.15 must cross 0.9..1.2, 2.76 need not
+    res = optimise(pb, params, Optimiser("adam", steps=60, learning_rate=0.1))
+    assert res.failed.tolist() == [True, False] and res.best == 1
+    assert phase_lag(decode(pb, res.best_params)[1]) == pytest.approx(np.pi / 2, abs=0.1)
+    assert res.state.failures(["configured", "random"]) == [
+        f"start 0 (configured) at step {res.failure_step[0]}: the gradient is not finite"
+    ]
+    assert np.isfinite(res.evaluation.loss).all()
+
+
+def test_lbfgs_line_search_stays_out_of_a_nan_region_and_says_so(poison):
+    evaluate, u0 = _theta_wall("value")
+    poison(evaluate)
+    res = optimise(make(**PHASE), BELOW, Optimiser("lbfgs", steps=60))
+    # the line search treats NaN as outside the domain: no start fails, none crosses the wall
+    assert not res.failed.any() and res.converged.all() and res.state.edge.all()
+    u = np.asarray(res.params["theta"])
+    assert (u <= u0).all() and (u > u0 - 1e-3).all()
+    assert np.isfinite(res.loss_history).all()
+    # pressed against the wall, not at a stationary point
+    assert (res.grad_norm_history[-1] > 1e-3).all()
+
+
+def _push_phi_down(problem, params):
+    """The true objective plus a strong pull towards small Phi, where the spheres overlap."""
+    ev = objectives.evaluate(problem, params)
+    return ev._replace(loss=ev.loss + 100.0 * params["Phi"])
+
+
+@pytest.mark.parametrize("name", ["adam", "lbfgs"])
+def test_iterate_that_makes_spheres_overlap_is_refused(poison, name):
+    poison(_push_phi_down)
+    robot = vswim.VRobot(1.0, 1.0, 0.3)  # big spheres (radii 0.2 L): a closed V overlaps
+    pb = make(robot, 0.05, "drift", "fixed", geometry=("Phi",), Phi_bounds=(0.05, 3.0),
+              hydro="rpy")  # fmt: skip
+    params = {"Phi": jnp.array([-1.0])}  # Phi = 0.84, clearance 0.55 L
+    if name == "adam":
+        with pytest.raises(OptimisationError, match=r"at step \d+: the spheres overlap") as err:
+            optimise(pb, params, Optimiser("adam", steps=200, learning_rate=0.2))
+        state = err.value.state
+        assert state.failure.tolist() == [3]
+    else:
+        # the loss is +inf where the spheres overlap: the line search keeps out, to the edge
+        state = optimise(pb, params, Optimiser("lbfgs", steps=60)).state
+        assert not state.failed.any() and state.edge.all()
+    ev = objectives.evaluate(pb, jax.tree_util.tree_map(lambda x: x[0], state.params))
+    assert 0 < float(ev.clearance) < 0.5 and np.isfinite(float(ev.loss))
+    assert np.isfinite(state.loss_history).all()

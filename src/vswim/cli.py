@@ -759,7 +759,8 @@ def _mode_one(stroke: vswim.FourierStroke) -> dict[str, Any]:
 def _history_entry(kind: str, opt: OptimisationResult, origins: Sequence[str]) -> dict[str, Any]:
     """Per step: the best scaled objective over the starts that did not fail, and the
     gradient norm of the start that is best at that step; per start: the full curves, the final
-    value, the flags and, for a failed start, why and at which step it was frozen."""
+    value, the flags and, for a failed start, why and at which step it was frozen
+    (``at_domain_edge``: its last line search met only non-finite or infeasible points)."""
     objective = _objective_of_loss(kind, opt.loss_history)
     loss = np.where(opt.failed[None, :], np.inf, np.asarray(opt.loss_history))
     loss = np.where(np.isfinite(loss), loss, np.inf)
@@ -779,6 +780,7 @@ def _history_entry(kind: str, opt: OptimisationResult, origins: Sequence[str]) -
                 "failed": bool(opt.failed[b]),
                 "failure": FAILURES[int(opt.failure[b])] if opt.failed[b] else None,
                 "failure_step": int(opt.failure_step[b]) if opt.failed[b] else None,
+                "at_domain_edge": bool(opt.state.edge[b]),
             }
             for b in range(len(origins))
         ],
@@ -1063,6 +1065,14 @@ def _optimise_run(
     progress.close()
     for line in opt.state.failures(origins):
         print(f"vswim: warning: {line}; that start is left out of the result", file=sys.stderr)
+    if opt.state.edge[opt.best]:
+        print(
+            f"vswim: warning: the best start ({opt.best}) stopped against the edge of the domain "
+            "(its line search met only a non-finite objective or an infeasible stroke): the "
+            "result is its last good iterate, not a stationary point (gradient norm "
+            f"{float(opt.grad_norm_history[-1, opt.best]):.3g})",
+            file=sys.stderr,
+        )
     if checkpointer.signals.signum is not None:
         hint = checkpointer.resume_hint(args.config)
         print(f"vswim: interrupted before writing the results; {hint}", file=sys.stderr)

@@ -142,6 +142,9 @@ class LoopState(NamedTuple):
         stalls: consecutive refused (uphill) L-BFGS steps.
         failure: index into :data:`FAILURES` of why each start was frozen (0: it was not).
         failure_step: the step whose update was refused for that reason (-1: none).
+        edge: whether the last update of each start ended against the edge of the domain:
+            its L-BFGS line search met a non-finite or infeasible point at every trial step
+            it kept (the start then stops by ``rtol``, not at a stationary point).
     """
 
     step: int
@@ -157,6 +160,7 @@ class LoopState(NamedTuple):
     stalls: np.ndarray
     failure: np.ndarray
     failure_step: np.ndarray
+    edge: np.ndarray
 
     def failures(self, origins: Sequence[str] | None = None) -> list[str]:
         """One phrase per failed start: ``"start 1 at step 7: the gradient is not finite"``."""
@@ -280,8 +284,12 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
             new_grad = optax.tree.get(new_state, "grad")
             new_gnorm = optax.tree.norm(new_grad)
             verdict = _verdict(new_value, new_gnorm, evaluate(problem, new_params))
+            # zoom marks a last trial outside the domain (non-finite) by an infinite error
+            info = optax.tree.get(new_state, "info")
+            edge = jnp.isinf(info.decrease_error) & (info.num_linesearch_steps > 0)
         else:
             new_value, new_grad, new_gnorm, verdict = _measure(problem, new_params)
+            edge = jnp.zeros((), dtype=bool)
         new_ok = verdict == 0
         # a line search that fails may return an uphill step: refuse it and restart the
         # method from the current point (for L-BFGS: forget the curvature pairs)
@@ -299,6 +307,7 @@ def _step(problem: Problem, params, state, value, grad, active, method: tuple[st
             move,
             restart,
             jnp.where(active, verdict, 0),
+            active & edge,
         )
 
     return jax.vmap(one)(params, state, value, grad, active)
@@ -322,7 +331,7 @@ def state_template(
     )
 
     def spec(x: Any) -> jax.ShapeDtypeStruct:
-        return jax.ShapeDtypeStruct(np.shape(x), np.result_type(x))
+        return jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype if np.isscalar(x) else x.dtype)
 
     (starts,) = value.shape
     rows = jax.ShapeDtypeStruct((step + 1, starts), value.dtype)
@@ -343,6 +352,7 @@ def state_template(
         stalls=counts,
         failure=counts,
         failure_step=counts,
+        edge=flags,
     )
 
 
@@ -370,6 +380,7 @@ def _initial_state(problem: Problem, params, optimiser: Optimiser) -> LoopState:
         stalls=np.zeros(starts, dtype=np.int64),
         failure=verdict,
         failure_step=np.where(failed, 0, -1).astype(np.int64),
+        edge=np.zeros(starts, dtype=bool),
     )
 
 
@@ -415,12 +426,12 @@ def optimise(
     gnorms[: state.step + 1] = state.grad_norm_history
     params, opt_state, value, grad = state.params, state.opt_state, state.value, state.grad
     failed, converged, quiet, stalls = state.failed, state.converged, state.quiet, state.stalls
-    failure, failure_step = state.failure, state.failure_step
+    failure, failure_step, edge = state.failure, state.failure_step, state.edge
     for k in range(state.step + 1, optimiser.steps + 1):
         active = ~(failed | converged)
         if not active.any():
             break
-        params, opt_state, value, grad, gnorm, moved, restarted, verdict = _step(
+        params, opt_state, value, grad, gnorm, moved, restarted, verdict, edge_k = _step(
             problem, params, opt_state, value, grad, jnp.asarray(active), optimiser.method
         )
         loss_k, gnorm_k = np.asarray(value), np.asarray(gnorm)
@@ -430,6 +441,7 @@ def optimise(
         failed = failed | frozen
         failure = np.where(frozen, verdict, failure)
         failure_step = np.where(frozen, k, failure_step)
+        edge = np.where(active, np.asarray(edge_k), edge)
         # a second restart in a row: the line search cannot improve on this point
         stalls = np.where(active & restarted, stalls + 1, 0)
         converged = converged | (active & (stalls >= 2))
@@ -442,7 +454,7 @@ def optimise(
         losses[k], gnorms[k] = loss_k, gnorm_k
         state = LoopState(
             k, params, opt_state, value, grad, losses[: k + 1], gnorms[: k + 1],
-            failed, converged, quiet, stalls, failure, failure_step,
+            failed, converged, quiet, stalls, failure, failure_step, edge,
         )  # fmt: skip
         if progress is not None:
             good = ~failed
