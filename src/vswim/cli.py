@@ -370,6 +370,18 @@ def build_parser() -> argparse.ArgumentParser:
         "claims table and the comparison with the linear robot are unchanged)",
     )
     reproduce.set_defaults(handler=_reproduce)
+    from vswim import sweep as sweep_module
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="a grid or random sample over Phi, rho, theta, eps, delta and the model, "
+        "evaluated or optimised in sharded chunks; write DIR/sweep.npz, sweep.json, maps",
+        description=sweep_module.DESCRIPTION,
+        epilog=sweep_module.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sweep_module.add_arguments(sweep)
+    sweep.set_defaults(handler=_sweep)
     return parser
 
 
@@ -558,6 +570,16 @@ def _describe(cfg: Config, *, mathtext: bool = False) -> str:
 # --------------------------------------------------------------------------------------------
 # evaluate
 # --------------------------------------------------------------------------------------------
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``vswim sweep``: run by :func:`vswim.sweep.command`; its usage errors exit with 2."""
+    from vswim.sweep import SweepUsageError, command
+
+    try:
+        return command(args)
+    except SweepUsageError as err:
+        raise _UsageError(str(err)) from err
 
 
 def _reproduce(args: argparse.Namespace) -> int:

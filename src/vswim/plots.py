@@ -13,11 +13,13 @@ Units (DESIGN.md §1): lengths in ``L`` (mean arm length), angles in radians, ti
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import secrets
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import matplotlib as mpl
 import numpy as np
@@ -26,7 +28,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from vswim.dynamics import SwimResult
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
@@ -34,9 +36,13 @@ from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 __all__ = [
     "CONVERGENCE",
     "FIGURES",
+    "SweepMark",
     "plot_convergence",
     "plot_snapshots",
     "plot_stroke_loop",
+    "plot_sweep_line",
+    "plot_sweep_map",
+    "plot_sweep_scatter",
     "plot_time_series",
     "write_atomic",
     "write_figures",
@@ -465,4 +471,232 @@ def plot_convergence(
         f"({n_conv} converged, {int(np.sum(failed))} failed): best final {label} = {final:.7g}",
         subtitle,
     )
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps (vswim.sweep): maps, lines and scatter plots over swept parameters
+# --------------------------------------------------------------------------------------------
+
+
+class SweepMark(NamedTuple):
+    """A point marked on a sweep figure (e.g. one of the paper's extrema).
+
+    Attributes:
+        x, y: its coordinates on the figure's axes (``y`` is the value on a line plot).
+        label: legend text.
+        marker: a matplotlib marker (``"*"``, ``"v"``, ``"+"``, ...).
+        colour: its face colour.
+    """
+
+    x: float
+    y: float
+    label: str
+    marker: str = "*"
+    colour: str = "gold"
+
+
+def _pi_ticks(axis, lo: float, hi: float) -> None:
+    """Ticks at multiples of ``pi/12`` labelled as fractions of ``pi``, for angle axes."""
+    names = {1: r"\pi/12", 2: r"\pi/6", 3: r"\pi/4", 4: r"\pi/3", 6: r"\pi/2", 8: r"2\pi/3",
+             9: r"3\pi/4", 10: r"5\pi/6", 12: r"\pi"}  # fmt: skip
+    picks = [k for k in names if lo - 1e-9 <= k * np.pi / 12 <= hi + 1e-9]
+    if len(picks) < 3:
+        return
+    if len(picks) > 5:
+        picks = [k for k in picks if k in (2, 3, 6, 9, 10)] or picks
+    axis.set_ticks([k * np.pi / 12 for k in picks])
+    axis.set_ticklabels([f"${names[k]}$" for k in picks])
+
+
+def _plain_log_labels(axis, lo: float, hi: float) -> None:
+    """Label a log axis spanning at most two decades with plain numbers (0.2, 0.5, 1, 2),
+    minor ticks at 2 and 5 included, rather than powers of ten."""
+    if hi / lo > 100.0:
+        return
+
+    def minor(v: float, _: object) -> str:
+        text = f"{v:g}"
+        return text if text.lstrip("0.")[:1] in ("2", "5") else ""
+
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def _robust_limit(z: np.ndarray, centre: float) -> float:
+    """Half-width of a diverging colour scale: the 98th percentile of ``|z - centre|``, so
+    that a few extreme points do not wash the map out."""
+    dev = np.abs(z[np.isfinite(z)] - centre)
+    if dev.size == 0:
+        return 1.0
+    limit = float(np.percentile(dev, 98.0))
+    return limit if limit > 0 else float(max(dev.max(), 1e-12))
+
+
+def plot_sweep_map(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    path: str | os.PathLike[str],
+    *,
+    x_label: str,
+    y_label: str,
+    z_label: str,
+    title: str,
+    subtitle: str | None = None,
+    x_log: bool = False,
+    y_log: bool = False,
+    x_angle: bool = False,
+    y_angle: bool = False,
+    centre: float | None = None,
+    zero: np.ndarray | None = None,
+    zero_label: str | None = None,
+    marks: Sequence[SweepMark] = (),
+) -> Path:
+    """A filled-contour map of ``z[j, i]`` at ``(x[i], y[j])`` with labelled contour lines.
+
+    Args:
+        x, y: the grid values of the two axes, increasing.
+        z: the mapped quantity, shape ``(len(y), len(x))``; NaN where it is undefined
+            (drawn grey, e.g. infeasible points).
+        path: the PNG file to write.
+        x_label, y_label, z_label: axis and colour-bar labels (mathtext).
+        title, subtitle: the figure's title lines.
+        x_log, y_log: logarithmic axes.
+        x_angle, y_angle: tick an angle axis at fractions of ``pi``.
+        centre: a diverging colour scale centred here (e.g. 0 for a drift, 1 for a ratio);
+            ``None``: a sequential scale.
+        zero: a field whose zero curve is drawn thick (default ``z`` itself when ``centre`` is
+            0); ``zero_label`` its legend text.
+        marks: points to mark (the paper's extrema, the sweep's own).
+    """
+    x, y, z = (np.asarray(a, dtype=float) for a in (x, y, z))
+    fig = _new_figure(8.0, 6.4)
+    ax = fig.subplots()
+    ax.set_facecolor("0.82")
+    finite = z[np.isfinite(z)]
+    if centre is not None:
+        limit = _robust_limit(z, centre)
+        levels = MaxNLocator(20, symmetric=True).tick_values(-limit, limit) + centre
+        cmap = "RdBu_r"
+    else:
+        lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+        levels = MaxNLocator(20).tick_values(lo, hi if hi > lo else lo + 1.0)
+        cmap = "viridis"
+    filled = ax.contourf(x, y, z, levels=levels, cmap=cmap, extend="both")
+    if zero is None and centre == 0.0:
+        zero = z
+    # about eight labelled lines; none at 0 when the zero curve is drawn thick instead
+    span = float(levels[-1] - levels[0])
+    line_levels = [v for v in levels[:: max(1, len(levels) // 8)]
+                   if zero is None or abs(v) > 1e-9 * span]  # fmt: skip
+    lines = ax.contour(x, y, z, levels=line_levels, colors="k", linewidths=0.5)
+    decimals = max(0, -math.floor(math.log10(float(levels[1] - levels[0]))))
+    ax.clabel(lines, fmt=f"%.{decimals}f", fontsize=8)
+    if zero is not None:
+        zero = np.asarray(zero, dtype=float)
+        if np.nanmin(zero) < 0 < np.nanmax(zero):
+            ax.contour(x, y, zero, levels=[0.0], colors="k", linewidths=2.2)
+            ax.plot([], [], "k", lw=2.2, label=zero_label or "zero curve")
+    for mark in marks:
+        own = mark.marker in ("+", "x", "P", "X")
+        ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k",
+                ms=9 if own else 15, mew=1.0, label=mark.label)  # fmt: skip
+    for log, axis, v in ((x_log, ax.xaxis, x), (y_log, ax.yaxis, y)):
+        if log:
+            (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+            _plain_log_labels(axis, float(v[0]), float(v[-1]))
+    if x_angle:
+        _pi_ticks(ax.xaxis, float(x[0]), float(x[-1]))
+    if y_angle:
+        _pi_ticks(ax.yaxis, float(y[0]), float(y[-1]))
+    ax.set_xlim(x[0], x[-1])
+    ax.set_ylim(y[0], y[-1])
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    fig.colorbar(filled, ax=ax, label=z_label)
+    if ax.get_legend_handles_labels()[0]:
+        fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
+    _title(fig, title, subtitle)
+    return _save(fig, path)
+
+
+def plot_sweep_line(
+    x: np.ndarray,
+    curves: Sequence[tuple[np.ndarray, str]],
+    path: str | os.PathLike[str],
+    *,
+    x_label: str,
+    y_label: str,
+    title: str,
+    subtitle: str | None = None,
+    x_log: bool = False,
+    x_angle: bool = False,
+    reference: float | None = None,
+    marks: Sequence[SweepMark] = (),
+) -> Path:
+    """A one-axis sweep: each ``(y, label)`` of ``curves`` against ``x`` (NaN breaks a curve),
+    a dotted horizontal line at ``reference`` (e.g. 0 or 1) and the ``marks``."""
+    fig = _new_figure(8.0, 5.0)
+    ax = fig.subplots()
+    for y, label in curves:
+        ax.plot(x, y, lw=1.8, label=label)
+    if reference is not None:
+        ax.axhline(reference, color="k", ls=":", lw=1.0)
+    for mark in marks:
+        ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k", ms=12, label=mark.label)
+    if x_log:
+        ax.set_xscale("log")
+    if x_angle:
+        _pi_ticks(ax.xaxis, float(x[0]), float(x[-1]))
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=9)
+    _title(fig, title, subtitle)
+    return _save(fig, path)
+
+
+def plot_sweep_scatter(
+    x: np.ndarray,
+    y: np.ndarray,
+    c: np.ndarray,
+    path: str | os.PathLike[str],
+    *,
+    x_label: str,
+    y_label: str,
+    c_label: str,
+    title: str,
+    subtitle: str | None = None,
+    x_log: bool = False,
+    y_log: bool = False,
+    centre: float | None = None,
+    marks: Sequence[SweepMark] = (),
+) -> Path:
+    """A random sample: one dot per point at ``(x, y)`` coloured by ``c`` (NaN not drawn),
+    on a diverging scale centred at ``centre`` or a sequential one."""
+    x, y, c = (np.asarray(a, dtype=float) for a in (x, y, c))
+    keep = np.isfinite(c)
+    fig = _new_figure(8.0, 5.8)
+    ax = fig.subplots()
+    if centre is not None:
+        limit = _robust_limit(c, centre)
+        norm = Normalize(centre - limit, centre + limit)
+        cmap = "RdBu_r"
+    else:
+        norm, cmap = None, "viridis"
+    size = float(np.clip(4e4 / max(int(keep.sum()), 1), 0.3, 30.0))
+    dots = ax.scatter(x[keep], y[keep], c=c[keep], s=size, cmap=cmap, norm=norm, lw=0)
+    for mark in marks:
+        ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k", ms=13, label=mark.label)
+    if x_log:
+        ax.set_xscale("log")
+    if y_log:
+        ax.set_yscale("log")
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    fig.colorbar(dots, ax=ax, label=c_label)
+    if marks:
+        fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
+    _title(fig, title, subtitle)
     return _save(fig, path)
