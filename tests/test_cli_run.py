@@ -13,10 +13,14 @@ import json
 import math
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import vswim.optimise as optimise_module
 from _results import resimulate
+from vswim import objectives
 from vswim.analytic import best_phase_efficiency
 from vswim.cli import main
 from vswim.config import load_config
@@ -163,7 +167,7 @@ def test_overrides_are_applied_and_echoed(run):
 def test_default_run_writes_the_figures(run):
     status, out, stdout, result = run("default.toml")
     assert status == 0
-    expected = ["result.json", "result.npz", *FIGURES, CONVERGENCE]
+    expected = ["result.json", "result.npz", *FIGURES, CONVERGENCE, "checkpoint.npz"]
     assert sorted(p.name for p in out.iterdir()) == sorted(expected)  # no temporary files
     assert result["files"] == expected
     for name in (*FIGURES, CONVERGENCE):
@@ -240,7 +244,8 @@ def test_run_help_is_complete(capsys):
     assert main(["run", "--help"]) == 0
     text = capsys.readouterr().out
     for word in (
-        "CONFIG", "--out", "--steps", "--starts", "--no-figures", "[objective]", "[optimiser]",
+        "CONFIG", "--out", "--steps", "--starts", "--no-figures", "--resume", "--checkpoint-every",
+        "checkpoint.npz", "SIGINT", "130", "[objective]", "[optimiser]",
         "[expect]", "drift", "reverse", "efficiency", "phase", "harmonic", "fourier", "fixed",
         "budget", "result.json", "result.npz", CONVERGENCE, *FIGURES, "FAILED", "exit status",
     ):  # fmt: skip
@@ -258,3 +263,102 @@ def test_free_split_run_reports_its_gain_over_equal_amplitudes(run):
     assert analytic["equal_split_value"] == pytest.approx(float(equal), rel=1e-12)
     assert analytic["gain_over_equal_split"] > 0
     assert "free split gains +" in stdout
+
+
+# --- a NaN in the objective is never a result ----------------------------------------------------
+
+NAN_CONFIG = """\
+[robot]
+kind = "v"
+Phi = 1.2
+rho = 0.3
+delta = 0.05
+[stroke]
+eps = 0.2
+initial = "harmonic"
+theta = 0.15
+seed = {seed}
+[model]
+hydro = "rpy"
+samples = 15
+[objective]
+kind = "drift"
+stroke = "phase"
+[optimiser]
+name = "adam"
+learning_rate = 0.1
+steps = 60
+starts = 2
+[output]
+figures = false
+"""
+
+
+@pytest.fixture
+def nan_between(monkeypatch):
+    """``nan_between(lo, hi)``: the objective the optimiser sees is NaN for ``lo < theta < hi``
+    (a fault injected into ``vswim.optimise``; compiled steps are dropped before and after)."""
+
+    def clear():
+        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all):
+            fn.clear_cache()
+
+    def install(lo, hi):
+        def evaluate(problem, params):
+            ev = objectives.evaluate(problem, params)
+            theta = jnp.pi * jax.nn.sigmoid(params["theta"])
+            return ev._replace(loss=jnp.where((theta > lo) & (theta < hi), jnp.nan, ev.loss))
+
+        monkeypatch.setattr(optimise_module, "evaluate", evaluate)
+        monkeypatch.setattr(optimise_module, "loss", lambda pb, p: evaluate(pb, p).loss)
+        clear()
+
+    yield install
+    monkeypatch.undo()
+    clear()
+
+
+def test_nan_in_every_start_exits_1_writes_no_result_and_keeps_the_last_good_iterates(
+    tmp_path, nan_between
+):
+    nan_between(0.9, math.pi)  # both starts (theta = 0.15 and 0.58) must cross theta = 0.9
+    config = tmp_path / "nan.toml"
+    config.write_text(NAN_CONFIG.format(seed=3))
+    out = tmp_path / "out"
+    status, stdout, stderr = _main(["run", str(config), "--out", str(out)])
+    assert status == 1 and stdout == "" and stderr.count("\n") == 1
+    assert stderr.startswith("vswim: error: every start stopped on a bad iterate: start 0 at step")
+    assert stderr.count("the objective is not finite") == 2
+    assert f"nothing is written but the last good iterates, in {out / 'checkpoint.npz'}" in stderr
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.npz"]
+    with np.load(out / "checkpoint.npz") as npz:
+        header = json.loads(npz["checkpoint.json"])
+        leaves = {leaf["path"]: npz[f"leaves/{i:04d}"] for i, leaf in enumerate(header["leaves"])}
+    theta = np.pi / (1 + np.exp(-leaves[".params['theta']"]))
+    assert np.isfinite(theta).all() and (theta <= 0.9).all() and (theta > 0.5).all()
+    assert np.isfinite(leaves[".loss_history"]).all() and leaves[".failed"].all()
+
+
+def test_nan_in_one_start_leaves_it_out_of_the_result_with_a_warning(tmp_path, nan_between):
+    nan_between(0.9, 1.2)  # start 0 (theta = 0.15) must cross it; start 1 (2.66) need not
+    config = tmp_path / "nan.toml"
+    config.write_text(NAN_CONFIG.format(seed=1))
+    out = tmp_path / "out"
+    status, _, stderr = _main(["run", str(config), "--out", str(out)])
+    assert status == 0
+    warning = [line for line in stderr.splitlines() if "warning" in line]
+    assert len(warning) == 1 and warning[0].startswith(
+        "vswim: warning: start 0 (configured) at step "
+    )
+    assert warning[0].endswith("the objective is not finite; that start is left out of the result")
+    result = json.loads((out / "result.json").read_text())
+    history = result["history"]
+    first, second = history["starts"]
+    assert first["failed"] and first["failure"] == "the objective is not finite"
+    assert isinstance(first["failure_step"], int) and first["failure_step"] >= 1
+    assert not second["failed"] and second["failure"] is None and history["best_start"] == 1
+    for key in ("value", "scaled_value", "drift", "power", "efficiency"):
+        assert math.isfinite(result[key]), key
+    # the failed start's curve stops at its last good value instead of recording the NaN
+    assert None not in np.ravel(history["scaled_value_per_start"]).tolist()
+    assert 1.2 < result["stroke"]["theta"] < 2.0
