@@ -161,12 +161,20 @@ class ConfigError(ValueError):
 # --------------------------------------------------------------------------------------------
 
 
+def _quote(text: str) -> str:
+    """``text`` as a TOML basic string, with every non-printable character escaped."""
+    return "".join(
+        c if c.isprintable() else f"\\u{ord(c):04x}" if ord(c) < 0x10000 else f"\\U{ord(c):08x}"
+        for c in json.dumps(text, ensure_ascii=False)
+    )
+
+
 def _toml(value: Any, limit: int = 60) -> str:
     """``value`` written as TOML would write it, shortened to about ``limit`` characters."""
     if isinstance(value, bool):
         text = "true" if value else "false"
     elif isinstance(value, str):
-        text = json.dumps(value)
+        text = _quote(value)
     elif isinstance(value, float) and math.isnan(value):
         text = "nan"
     elif isinstance(value, float) and math.isinf(value):
@@ -213,7 +221,7 @@ def _one_line(text: str) -> str:
 def _name(key: str, limit: int = 40) -> str:
     """A key or section name as TOML writes it (bare if it can be, else quoted), shortened to
     about ``limit`` characters."""
-    text = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+    text = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _quote(key)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -686,7 +694,7 @@ class ObjectiveConfig:
         power = t.get_float("power", 0.0) if "power" in t.data else None
         geometry = t.get_strings("geometry", GEOMETRY) if "geometry" in t.data else ()
         if len(set(geometry)) != len(geometry):
-            raise t.error("geometry", "lists a parameter twice")
+            raise t.error("geometry", 'must list each of "Phi", "rho" at most once')
         bounds: dict[str, tuple[float, float] | None] = {}
         for name, default in (("Phi", cls.PHI_BOUNDS), ("rho", cls.RHO_BOUNDS)):
             key = f"{name}_bounds"
@@ -1018,7 +1026,7 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     cfg = dataclasses.replace(cfg, objective=o)
     problem = _checked_problem(cfg, tables)
     _check_budget_start(cfg, problem, initial, tables["objective"])
-    _check_resolved(cfg, build_stroke(cfg), stroke_t, "eps" if cfg.stroke.eps == 0 else None)
+    _check_resolved(cfg, build_stroke(cfg), stroke_t, "eps" if "eps" in stroke_t.data else None)
     if cfg.objective.stroke == "phase" and cfg.stroke.eps * cfg.robot.delta < MIN_RESOLVED:
         raise stroke_t.error("eps", _unresolved(cfg.stroke.eps, cfg.robot.delta, "phase"))
     work = cfg.optimiser.starts * cfg.model.samples
@@ -1035,8 +1043,8 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
 def _non_finite(err: Exception) -> str:
     return (
         f"simulating this robot with the configured stroke gives non-finite numbers "
-        f"({_one_line(str(err))}): a value is too extreme for float64; bring the radii, rho, "
-        "delta and eps closer to order one"
+        f"({_one_line(str(err))}): a value is too extreme for float64; use radii, rho, delta "
+        "and eps closer to order one"
     )
 
 
