@@ -694,7 +694,9 @@ class ObjectiveConfig:
         power = t.get_float("power", 0.0) if "power" in t.data else None
         geometry = t.get_strings("geometry", GEOMETRY) if "geometry" in t.data else ()
         if len(set(geometry)) != len(geometry):
-            raise t.error("geometry", 'must list each of "Phi", "rho" at most once')
+            raise t.error(
+                "geometry", 'lists a parameter twice; each of "Phi", "rho" must appear at most once'
+            )
         bounds: dict[str, tuple[float, float] | None] = {}
         for name, default in (("Phi", cls.PHI_BOUNDS), ("rho", cls.RHO_BOUNDS)):
             key = f"{name}_bounds"
