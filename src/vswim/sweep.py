@@ -114,6 +114,7 @@ __all__ = [
     "AXES",
     "Axis",
     "ChunkReport",
+    "NpzFields",
     "SweepResult",
     "SweepSpec",
     "SweepUsageError",
@@ -318,6 +319,19 @@ def _uniform(seed: int, stream: int, index: np.ndarray) -> np.ndarray:
 # Reading a sweep config
 # --------------------------------------------------------------------------------------------
 
+
+class _SweepTable(_Table):
+    """A :class:`vswim.config._Table` for ``[sweep]``, ``[sweep.axes]`` and
+    ``[sweep.axes.NAME]``: the dotted section is written as TOML writes it (each part is a
+    bare key), not quoted as one name."""
+
+    def error(self, key: str | None, reason: str) -> ConfigError:
+        """The base class's one-line error, with the section shown as ``[sweep.axes]``."""
+        message = str(super().error(key, reason))
+        shown = str(super().error(None, "")).removeprefix(f"{self.source}: ").rstrip(": ")
+        return ConfigError(message.replace(shown, f"[{self.section}]", 1))
+
+
 _SWEEP_KEYS = ("mode", "kind", "points", "seed", "chunk", "axes")
 _AXIS_KEYS = ("low", "high", "num", "scale")
 
@@ -327,7 +341,7 @@ def _axis(t: _Table, name: str, value: Any, kind: str) -> Axis:
     if isinstance(value, list):
         if kind == "random":
             raise t.error(name, "a random sample takes {low, high, scale}, not a list of values")
-        values = _Table(t.source, t.section, {name: value}).get_floats(name)
+        values = _SweepTable(t.source, t.section, {name: value}).get_floats(name)
         if not values:
             raise t.error(name, "must list at least one value")
         if any(b <= a for a, b in itertools.pairwise(values)):
@@ -338,7 +352,7 @@ def _axis(t: _Table, name: str, value: Any, kind: str) -> Axis:
             name, f"must be an array of values or a table {{low, high, num, scale}}, got "
             f"{_describe(value)}"
         )  # fmt: skip
-    sub = _Table(t.source, f"{t.section}.{name}", value)
+    sub = _SweepTable(t.source, f"{t.section}.{name}", value)
     sub.check_keys(_AXIS_KEYS)
     for key in ("low", "high"):
         if key not in value:
@@ -381,7 +395,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<sweep>") -> SweepSpec:
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: [sweep]: must be a table, got {_describe(raw)}")
     base = parse_config({k: v for k, v in data.items() if k != "sweep"}, source)
-    t = _Table(source, "sweep", raw)
+    t = _SweepTable(source, "sweep", raw)
     t.check_keys(_SWEEP_KEYS)
     mode = t.get_str("mode", "evaluate", MODES)
     kind = t.get_str("kind", "grid", KINDS)
@@ -404,7 +418,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<sweep>") -> SweepSpec:
     axes_raw = raw.get("axes", {})
     if not isinstance(axes_raw, dict) or not axes_raw:
         raise t.error("axes", "must be a table [sweep.axes] naming at least one axis")
-    at = _Table(source, "sweep.axes", axes_raw)
+    at = _SweepTable(source, "sweep.axes", axes_raw)
     at.check_keys((*AXES, "model"))
     models = (base.model.hydro,)
     if "model" in axes_raw:
@@ -954,13 +968,13 @@ class SweepResult(NamedTuple):
 
     Attributes:
         fields: every per-point field, shape ``spec.shape`` (random sweeps also hold the
-            coordinates as fields named after the axes).
+            coordinates as fields named after the axes), read from sweep.npz on lookup.
         axes: grid values of each numeric axis (empty for a random sample).
         models: the model of each block (the leading axis of every field).
         description: the contents of sweep.json.
     """
 
-    fields: dict[str, np.ndarray]
+    fields: Mapping[str, np.ndarray]
     axes: dict[str, np.ndarray]
     models: tuple[str, ...]
     description: dict[str, Any]
@@ -1381,13 +1395,23 @@ def _own_marks(plane: _Plane, z: np.ndarray, which: tuple[str, ...]) -> list:
     return marks
 
 
+def _angle(value: float) -> str:
+    """An angle as mathtext: ``pi/2`` and the like when it is one, else 4 digits."""
+    for k, text in ((6, r"\pi/2"), (2, r"\pi/6"), (3, r"\pi/4"), (4, r"\pi/3"), (12, r"\pi")):
+        if abs(value - k * math.pi / 12) < 1e-12:
+            return f"${text}$"
+    return f"{value:.4g}"
+
+
 def _subtitle(spec: SweepSpec, model: str, plane: _Plane) -> str:
     b = spec.base
     parts = [f"{model} model"]
     if b.robot.kind == "v":
         for name in ("Phi", "rho"):
             if name not in spec.names:
-                parts.append(f"{_SYMBOLS[name]} = {getattr(b.robot, name):.4g}")
+                value = getattr(b.robot, name)
+                text = _angle(value) if name == "Phi" else f"{value:.4g}"
+                parts.append(f"{_SYMBOLS[name]} = {text}")
     else:
         parts.append("linear robot")
     for name, value in (("eps", b.stroke.eps), ("delta", b.robot.delta)):
@@ -1395,7 +1419,7 @@ def _subtitle(spec: SweepSpec, model: str, plane: _Plane) -> str:
             parts.append(f"{_SYMBOLS[name]} = {value:.3g}")
     fixed_stroke = spec.mode == "evaluate" or b.objective.stroke == "fixed"
     if b.stroke.initial == "harmonic" and "theta" not in spec.names and fixed_stroke:
-        parts.append(f"harmonic stroke {_SYMBOLS['theta']} = {b.stroke.theta:.4g}")
+        parts.append(f"harmonic stroke {_SYMBOLS['theta']} = {_angle(b.stroke.theta or 0.0)}")
     if spec.mode == "optimise":
         o = b.objective
         parts.append(f"best {o.kind}, {o.stroke} stroke, {b.optimiser.starts} start(s)")
@@ -1582,19 +1606,37 @@ def _assemble(
     return load_result(out)
 
 
-def load_arrays(out: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Every array of ``out/sweep.npz`` (fields, ``axis_<name>``, ``models``)."""
-    with np.load(Path(out) / "sweep.npz", allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
+class NpzFields(Mapping[str, np.ndarray]):
+    """The arrays of an ``.npz`` file, each read from disk when it is looked up (so that
+    holding a :class:`SweepResult` costs nothing until a field is used)."""
+
+    def __init__(self, path: str | os.PathLike[str], names: Sequence[str]) -> None:
+        self.path, self.names = Path(path), tuple(names)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(name)
+        with np.load(self.path, allow_pickle=False) as data:
+            return data[name]
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
 
 
 def load_result(out: str | os.PathLike[str]) -> SweepResult:
-    """Read an assembled sweep from ``out`` (sweep.npz and sweep.json)."""
-    arrays = load_arrays(out)
+    """Read an assembled sweep from ``out`` (sweep.npz and sweep.json); the fields are read
+    lazily, one at a time."""
+    path = Path(out) / "sweep.npz"
+    with np.load(path, allow_pickle=False) as data:
+        names = list(data.files)
+        models = tuple(str(m) for m in data["models"])
+        axes = {k.removeprefix("axis_"): data[k] for k in names if k.startswith("axis_")}
+    fields = [k for k in names if k != "models" and not k.startswith("axis_")]
     description = json.loads((Path(out) / "sweep.json").read_text())
-    models = tuple(str(m) for m in arrays.pop("models"))
-    axes = {k.removeprefix("axis_"): arrays.pop(k) for k in list(arrays) if k.startswith("axis_")}
-    return SweepResult(arrays, axes, models, description)
+    return SweepResult(NpzFields(path, fields), axes, models, description)
 
 
 # --------------------------------------------------------------------------------------------
