@@ -608,6 +608,10 @@ FOUND = {
         "[model]\nsamples = 9223372036854775807\n",
         "[model] samples = 9223372036854775807: must be at most",
     ),
+    "samples x modes": (
+        "[stroke]\nmodes = 2048\n[model]\nsamples = 16384\n",
+        "[model] samples = 16384: times [stroke] modes = 2048 is 33554432; it must be at most",
+    ),
     # XLA aborted the whole process ("overflow in static extent product")
     "L-BFGS memory huge": (
         "[optimiser]\nmemory = 9223372036854775807\n",

@@ -64,8 +64,9 @@ other sections (``[objective] amplitude`` and ``power``) are filled in, so that 
 (:meth:`Config.to_dict`) states them. Every failure raises :class:`ConfigError` with one line
 naming the file, section, key and what is allowed.
 
-Limits that keep a run within memory and float64: ``samples <= MAX_SAMPLES`` (8192),
-``modes <= MAX_MODES`` (4095), ``starts * samples <= MAX_START_SAMPLES`` (``2^21``),
+Limits that keep a run within memory and float64: ``samples <= MAX_SAMPLES`` (``2^20``),
+``modes <= MAX_MODES`` (2048), ``samples * modes <= MAX_SAMPLE_MODES`` (``2^24``),
+``starts * samples <= MAX_START_SAMPLES`` (``2^21``),
 ``memory <= MAX_MEMORY`` (1000); each stroke simulated (the initial one, and the starting stroke
 of a given ``amplitude`` or ``power`` budget, or of the unit-amplitude ``"phase"`` stroke) must
 satisfy ``eps max |q~| delta >= MIN_RESOLVED`` (``1e-10``), since its drift is that fraction of
@@ -134,11 +135,14 @@ T = TypeVar("T")
 ROBOT_KINDS: tuple[str, ...] = ("v", "linear")
 INITIAL_STROKES: tuple[str, ...] = ("harmonic", "random", "coefficients")
 
-#: Most ``[model] samples``: one period's lab-frame trajectory (:func:`vswim.simulate`) takes
-#: memory and time of order ``samples^2`` (8192 samples: about 2.3 GB and 9 s on a 2-core CPU).
-MAX_SAMPLES: int = 8192
-#: Most ``[stroke] modes``: ``K`` modes need ``samples >= 2 K + 1``.
-MAX_MODES: int = (MAX_SAMPLES - 1) // 2
+#: Most ``[model] samples``: one period's time series is held in memory (about 1 kB a
+#: sample: 2^20 samples take 1.3 GB and 9 s on a 2-core CPU).
+MAX_SAMPLES: int = 2**20
+#: Most ``[stroke] modes`` (``K`` modes need ``samples >= 2 K + 1``).
+MAX_MODES: int = 2048
+#: Most ``samples * modes``: the stroke is synthesised as arrays of that size (``2^24``:
+#: about 0.8 GB).
+MAX_SAMPLE_MODES: int = 2**24
 #: Most ``[optimiser] starts`` times ``[model] samples``: ``vswim run`` optimises every start
 #: at once, holding each sample of each start in memory (about 2 kB each with its gradient).
 MAX_START_SAMPLES: int = 2**21
@@ -478,11 +482,7 @@ class StrokeConfig:
                 t.forbid(key, f"applies only to initial = {json.dumps(only)}")
         modes = t.get_int("modes", cls.modes)
         if modes > MAX_MODES:
-            raise t.error(
-                "modes",
-                f"must be at most {MAX_MODES} ([model] samples, at most {MAX_SAMPLES}, must be "
-                "at least 2 K + 1)",
-            )
+            raise t.error("modes", f"must be at most {MAX_MODES}")
         seed = t.get_int("seed", cls.seed)
         if not 0 <= seed < 2**63:
             raise t.error("seed", "must be an integer in [0, 2^63) (numpy and JAX random seeds)")
@@ -568,8 +568,8 @@ class ModelConfig:
         if samples > MAX_SAMPLES:
             raise t.error(
                 "samples",
-                f"must be at most {MAX_SAMPLES} (one period's trajectory takes memory of order "
-                "samples^2); a smooth stroke of K modes converges with far fewer than 64 K",
+                f"must be at most {MAX_SAMPLES} (one period's time series is held in memory); a "
+                "smooth stroke of K modes converges with far fewer than 64 K",
             )
         return cls(hydro, samples)
 
@@ -1005,6 +1005,13 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
        problem.
     """
     stroke_t, model_t = tables["stroke"], tables["model"]
+    size = cfg.model.samples * cfg.stroke.modes
+    if size > MAX_SAMPLE_MODES:
+        raise model_t.error(
+            "samples",
+            f"times [stroke] modes = {cfg.stroke.modes} is {size}; it must be at most "
+            f"{MAX_SAMPLE_MODES} (the stroke is synthesised as arrays of that size)",
+        )
     try:
         initial = _simulate_initial(cfg)
     except StrokeInfeasibleError as err:
