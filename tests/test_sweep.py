@@ -382,6 +382,37 @@ def test_memory_is_bounded_by_the_chunk_not_the_number_of_points(tmp_path):
     assert peaks[2] < one_field, peaks
 
 
+@pytest.mark.slow
+def test_ten_million_point_sweep_runs_within_two_gigabytes(tmp_path):
+    """configs/sweeps/paper_map.toml on a 3200 x 3125 grid, figures included, in a fresh
+    process: its peak resident memory (about 45 s on 2 cores)."""
+    doc = tomllib.loads((SWEEPS / "paper_map.toml").read_text())
+    doc["sweep"]["axes"]["Phi"]["num"], doc["sweep"]["axes"]["rho"]["num"] = 3200, 3125
+    config = _write_config(tmp_path / "big.toml", doc)
+    script = (
+        "import resource, sys; from vswim.cli import main; status = main(sys.argv[1:]); "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(status)"
+    )
+    argv = ["sweep", str(config), "--out", str(tmp_path / "big"), "--quiet"]
+    done = subprocess.run([sys.executable, "-c", script, *argv], env=_env(), capture_output=True,
+                          text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    peak_kib = int(done.stdout.split()[-1])  # Linux: kibibytes
+    assert peak_kib * 1024 < 2 * 1024**3, f"peak RSS {peak_kib / 1024:.0f} MiB"
+    assert json.loads((tmp_path / "big" / "sweep.json").read_text())["points"] == 10**7
+
+
+@pytest.mark.slow
+def test_device_benchmark_quick_run_writes_its_json(tmp_path):
+    path = tmp_path / "bench.json"
+    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sweep_devices.py"), "--quick",
+                    "--json", str(path)], check=True, capture_output=True)  # fmt: skip
+    report = json.loads(path.read_text())
+    for variant in ("default", "one-thread-per-device"):
+        rates = report["variants"][variant]["points_per_second"]
+        assert rates["1"] > 0 and rates["2"] > 0
+
+
 # --------------------------------------------------------------------------------------------
 # Optimisation per point
 # --------------------------------------------------------------------------------------------
