@@ -229,3 +229,15 @@ def test_clearance_barrier_is_the_documented_formula_and_zero_far_from_contact()
 def test_min_clearance_out_of_range_is_refused(value):
     with pytest.raises(ValueError, match=r"min_clearance must be a number in \[0, 1\)"):
         problem(min_clearance=value)
+
+
+def test_angle_leaving_zero_to_pi_is_infeasible_even_with_the_spheres_apart():
+    # small spheres, Phi = 0.3, phi~ = cos(tau - theta): phi dips to about -0.2 (the V turned
+    # inside out: spheres 1 and 2 passed through each other) at samples where they are apart
+    pb = problem(robot=vswim.VRobot(0.3, 1.0, 0.01), eps=0.5, samples=8)
+    ev = jax.jit(evaluate)(pb, {"theta": jnp.zeros(())})
+    assert -0.2 <= float(ev.angle_margin) < -0.19
+    assert float(ev.clearance) > 0.05 and float(ev.min_arm) > 0
+    assert float(ev.loss) == np.inf
+    ok = jax.jit(evaluate)(problem(robot=pb.robot, eps=0.2, samples=8), {"theta": jnp.zeros(())})
+    assert float(ok.angle_margin) > 0 and np.isfinite(float(ok.loss))

@@ -195,9 +195,9 @@ Files written to DIR (each atomically: a partial file is never left behind):
                    the same result.json as an uninterrupted run
 
 A start whose update lands on a non-finite objective or gradient, or on an infeasible stroke
-(spheres overlapping, an arm not positive), is frozen at its last good iterate, left out of
-the result and named in a warning; if every start fails, nothing is written but the
-checkpoint (exit status 1)."""
+(spheres overlapping, an arm not positive, the angle leaving (0, pi)), is frozen at its last
+good iterate, left out of the result and named in a warning; if every start fails, nothing
+is written but the checkpoint (exit status 1)."""
 
 _RUN_EPILOG = """\
 examples:

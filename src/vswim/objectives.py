@@ -35,11 +35,12 @@ Objectives are scaled to order one for the optimiser: ``V / (eps^2 delta)`` and
 Feasibility (DESIGN.md §4: spheres must not overlap, arms stay positive) is part of the
 formulation rather than something an iterate may violate: ``Phi``, ``rho`` and the phase are
 boxed by the reparameterisation, and the loss is ``+inf`` wherever, at some sample, two sphere
-surfaces touch (clearance ``g = |x_nu - x_mu| - a_nu - a_mu <= 0``) or an arm is not positive
-(an arm shorter than its spheres' radii makes them overlap, and the angle leaving ``(0, pi)``
-makes spheres 1 and 2 overlap, so the clearance covers all three). A line search treats such a
-point as outside the domain and shortens its step; the optimiser freezes any start that lands
-on one anyway (:mod:`vswim.optimise`).
+surfaces touch (clearance ``g = |x_nu - x_mu| - a_nu - a_mu <= 0``), an arm is not positive,
+or the V-robot's angle ``phi = Phi + eps phi~`` leaves ``(0, pi)`` (spheres 1 and 2 would have
+passed through each other at ``phi = 0`` or ``pi``, possibly between two samples). A line
+search treats such a point as outside the domain and shortens its step; the optimiser freezes
+any start that lands on one anyway (:mod:`vswim.optimise`). Contact between two samples is
+not seen: the samples must resolve the stroke.
 
 That keeps the spheres apart, but arbitrarily close: an amplitude budget bounds the mean square
 excursion ``<l~^2 + phi~^2>``, not the peak one, so at large ``eps`` the best loop may dip an
@@ -308,11 +309,14 @@ class Evaluation(NamedTuple):
     Attributes:
         loss: the scaled quantity minimised (``-V``, ``V`` or ``-E`` over :attr:`Problem.scale`,
             plus the clearance barrier if :attr:`Problem.min_clearance` is set); ``+inf`` where
-            the stroke is infeasible (clearance or an arm length not positive at a sample).
+            the stroke is infeasible (clearance, an arm length or the angle margin not positive
+            at a sample).
         value: the objective itself, unscaled (``V`` in ``L omega`` or ``E``).
         drift, power, efficiency: of the decoded robot and stroke.
         clearance: the smallest gap between sphere surfaces over the period (> 0 if feasible).
         min_arm: the smallest arm length over the period (> 0 if feasible).
+        angle_margin: for the V-robot, the smallest of ``phi`` and ``pi - phi`` over the period
+            (> 0 if feasible); ``pi / 2`` for robots without an angle.
     """
 
     loss: jax.Array
@@ -322,6 +326,7 @@ class Evaluation(NamedTuple):
     efficiency: jax.Array
     clearance: jax.Array
     min_arm: jax.Array
+    angle_margin: jax.Array
 
 
 def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
@@ -337,9 +342,13 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
     scaled = sign * value / problem.scale
     clearance = jnp.min(res.clearance)
     min_arm = jnp.min(jax.vmap(robot.arm_lengths)(res.shape))
+    angle_margin = jnp.asarray(0.5 * jnp.pi)
+    if isinstance(robot, VRobot):
+        phi = res.shape[:, 1]
+        angle_margin = jnp.min(jnp.minimum(phi, jnp.pi - phi))
     if problem.min_clearance > 0:
         scaled = scaled + _clearance_barrier(res.clearance, problem.min_clearance)
-    feasible = (clearance > 0) & (min_arm > 0)
+    feasible = (clearance > 0) & (min_arm > 0) & (angle_margin > 0)
     return Evaluation(
         loss=jnp.where(feasible, scaled, jnp.inf),
         value=value,
@@ -348,6 +357,7 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
         efficiency=res.efficiency,
         clearance=clearance,
         min_arm=min_arm,
+        angle_margin=angle_margin,
     )
 
 

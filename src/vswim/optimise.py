@@ -8,13 +8,14 @@ over each of the last ``patience`` steps. An L-BFGS step that would go uphill (a
 search) is refused and the method restarted from the current point; a second refusal in a row
 ends the start as converged (no descent direction found).
 
-Bad iterates. The loss is ``+inf`` wherever spheres touch or an arm is not positive
-(:func:`~vswim.objectives.evaluate`), so the L-BFGS line search treats those points, like
-non-finite ones, as outside the domain and shortens its step. Should an update still land on a
-point whose loss or gradient is not finite, or that is infeasible (Adam has no line search),
-that start is frozen at its last good iterate and reported as failed, with the step and the
-reason (:data:`FAILURES`); its history keeps the last good values, so nothing non-finite is
-ever reported as a result. If every start fails, :func:`optimise` raises
+Bad iterates. The loss is ``+inf`` wherever spheres touch, an arm is not positive or the
+V-robot's angle leaves ``(0, pi)`` (:func:`~vswim.objectives.evaluate`), so the L-BFGS line
+search treats those points, like non-finite ones, as outside the domain and shortens its step
+(a start that ends pressed against such a region is flagged ``edge``). Should an update still
+land on a point whose loss or gradient is not finite, or that is infeasible (Adam has no line
+search), that start is frozen at its last good iterate and reported as failed, with the step
+and the reason (:data:`FAILURES`); its history keeps the last good values, so nothing
+non-finite is ever reported as a result. If every start fails, :func:`optimise` raises
 :class:`OptimisationError` carrying the last good state.
 
 Resuming. The loop is a deterministic function of its :class:`LoopState`: the same state, fed
@@ -60,6 +61,7 @@ FAILURES: tuple[str, ...] = (
     "the gradient is not finite",
     "the spheres overlap (clearance <= 0)",
     "an arm length is not positive",
+    "the angle phi leaves (0, pi)",
 )
 
 
@@ -234,15 +236,17 @@ def _measure(problem: Problem, params):
 
 
 def _verdict(value: jax.Array, gnorm: jax.Array, ev: Evaluation) -> jax.Array:
-    """0 for a good iterate (finite loss and gradient, spheres apart, arms positive), else the
-    index into :data:`FAILURES` of what is wrong (infeasibility first: it makes the loss
-    ``+inf``)."""
-    good = jnp.isfinite(value) & jnp.isfinite(gnorm) & (ev.clearance > 0) & (ev.min_arm > 0)
+    """0 for a good iterate (finite loss and gradient, spheres apart, arms positive, the angle
+    in ``(0, pi)``), else the index into :data:`FAILURES` of what is wrong (infeasibility first:
+    it makes the loss ``+inf``)."""
+    feasible = (ev.clearance > 0) & (ev.min_arm > 0) & (ev.angle_margin > 0)
+    good = jnp.isfinite(value) & jnp.isfinite(gnorm) & feasible
     reason = jnp.select(
-        [ev.min_arm <= 0, ev.clearance <= 0, ~jnp.isfinite(value), ~jnp.isfinite(gnorm)],
-        [4, 3, 1, 2],
+        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~jnp.isfinite(value),
+         ~jnp.isfinite(gnorm)],
+        [4, 5, 3, 1, 2],
         default=1,
-    )
+    )  # fmt: skip
     return jnp.where(good, 0, reason).astype(jnp.int32)
 
 
