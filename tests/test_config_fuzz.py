@@ -52,7 +52,7 @@ from vswim.config import (
 BASE: dict[str, dict[str, Any]] = {
     "robot": {"kind": "v", "Phi": 1.2, "rho": 0.3, "delta": 0.01},
     "stroke": {"eps": 0.05, "modes": 1, "initial": "harmonic", "theta": 1.0, "theta1": 0.0},
-    "model": {"hydro": "rpy", "samples": 16},
+    "model": {"hydro": "rpy", "samples": 256},  # the defaults: an empty file compiles nothing new
     "objective": {"kind": "drift", "stroke": "phase"},
     "optimiser": {"name": "lbfgs", "memory": 10, "steps": 3, "tolerance": 1e-9, "starts": 1},
     "expect": {},
@@ -193,7 +193,9 @@ def toml_document(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.parametrize("base", [BASE, *OTHER_BASES])
+@pytest.mark.parametrize(
+    "base", [BASE, *(pytest.param(b, marks=pytest.mark.slow) for b in OTHER_BASES)]
+)
 def test_bases_are_valid_and_written_back_exactly(base, tmp_path):
     assert tomllib.loads(toml_document(base)) == base
     path = tmp_path / "base.toml"
@@ -286,8 +288,10 @@ def valid_or_edge(section: str, key: str, kind: str, full: bool) -> st.SearchStr
         invalid = st.one_of(
             st.integers(max_value=0),
             st.integers(min_value=limit + 1, max_value=2**64),
-            # modes the base's 16 samples cannot resolve, samples too few for one mode
-            st.integers(min_value=8, max_value=limit) if key == "modes" else st.nothing(),
+            # modes the base's samples cannot resolve, samples too few for one mode
+            st.integers(min_value=BASE["model"]["samples"] // 2, max_value=limit)
+            if key == "modes"
+            else st.nothing(),
             st.integers(min_value=1, max_value=2) if key == "samples" else st.nothing(),
         )
         return st.one_of(st.just(base), invalid)
@@ -620,7 +624,7 @@ FOUND = {
     # every start is held in memory at once
     "starts x samples": (
         "[optimiser]\nstarts = 1000000\n",
-        "[optimiser] starts = 1000000: times [model] samples = 16",
+        "[optimiser] starts = 1000000: times [model] samples = 256",
     ),
     # ValueError: embedded null byte, from pathlib
     "NUL in dir": (
