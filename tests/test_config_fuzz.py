@@ -703,3 +703,17 @@ def test_case_found_by_fuzzing_fails_in_one_line(name: str, command: str):
         assert stdout == "" and stderr.count("\n") == 1, stderr
         assert stderr.startswith(f"vswim: error: {path}: ") and expected in stderr, stderr
         assert list(cwd.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["evaluate", "run"])
+def test_out_the_file_system_refuses_fails_in_one_line(command: str):
+    """``--out`` with a 300-byte folder name: the file system's refusal, in one line."""
+    with workspace() as (config_dir, cwd):
+        path = config_dir / "c.toml"
+        path.write_text(BASE_TEXT, encoding="utf-8")
+        options = RUN_OPTIONS if command == "run" else ["--no-figures"]
+        status, stdout, stderr = run_cli([command, str(path), "--out", "o" * 300, *options])
+        assert status == 1, (status, stderr)
+        assert stdout == "" and stderr.count("\n") == 1, stderr
+        assert stderr.startswith("vswim: error: ") and "File name too long" in stderr, stderr
+        assert list(cwd.iterdir()) == []

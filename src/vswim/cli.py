@@ -404,6 +404,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the summary's reader went away (e.g. `vswim run ... | head`): the files are written
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as err:  # e.g. --out names a path the file system refuses (too long)
+        where = f"{err.filename!s}: " if err.filename is not None else ""
+        return _fail(f"{where}{err.strerror or err}", EXIT_FAILURE)
 
 
 def _fail(message: str, status: int) -> int:
