@@ -342,6 +342,7 @@ def test_a_killed_sweep_resumed_gives_the_uninterrupted_result(tmp_path):
     resumed = sweep.run_sweep(spec, out, resume=True, figures=False)
     assert resumed.description["run"]["chunks"] == spec.chunks - finished + 1
     assert (out / "sweep.npz").read_bytes() == (whole / "sweep.npz").read_bytes()
+    assert not list(out.glob("chunks/.*.tmp"))  # the torn write is cleaned up
 
 
 def test_an_interrupted_sweep_resumes_and_refuses_another_sweeps_directory(tmp_path):

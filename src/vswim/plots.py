@@ -564,8 +564,8 @@ def plot_sweep_map(
         title, subtitle: the figure's title lines.
         x_log, y_log: logarithmic axes.
         x_angle, y_angle: tick an angle axis at fractions of ``pi``.
-        centre: a diverging colour scale centred here (e.g. 0 for a drift, 1 for a ratio);
-            ``None``: a sequential scale.
+        centre: a diverging colour scale centred here (e.g. 0 for a drift, 1 for a ratio)
+            when ``z`` lies on both sides of it; otherwise (or ``None``) a sequential scale.
         zero: a field whose zero curve is drawn thick (default ``z`` itself when ``centre`` is
             0); ``zero_label`` its legend text.
         marks: points to mark (the paper's extrema, the sweep's own).
@@ -575,6 +575,8 @@ def plot_sweep_map(
     ax = fig.subplots()
     ax.set_facecolor("0.82")
     finite = z[np.isfinite(z)]
+    if centre is not None and finite.size and not finite.min() < centre < finite.max():
+        centre = None  # all on one side: a sequential scale shows more
     if centre is not None:
         limit = _robust_limit(z, centre)
         levels = MaxNLocator(20, symmetric=True).tick_values(-limit, limit) + centre
@@ -647,6 +649,7 @@ def plot_sweep_line(
         ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k", ms=12, label=mark.label)
     if x_log:
         ax.set_xscale("log")
+        _plain_log_labels(ax.xaxis, float(np.min(x)), float(np.max(x)))
     if x_angle:
         _pi_ticks(ax.xaxis, float(x[0]), float(x[-1]))
     ax.set_xlabel(x_label)
@@ -677,6 +680,8 @@ def plot_sweep_scatter(
     on a diverging scale centred at ``centre`` or a sequential one."""
     x, y, c = (np.asarray(a, dtype=float) for a in (x, y, c))
     keep = np.isfinite(c)
+    if centre is not None and keep.any() and not c[keep].min() < centre < c[keep].max():
+        centre = None  # all on one side: a sequential scale shows more
     fig = _new_figure(8.0, 5.8)
     ax = fig.subplots()
     if centre is not None:
@@ -689,10 +694,10 @@ def plot_sweep_scatter(
     dots = ax.scatter(x[keep], y[keep], c=c[keep], s=size, cmap=cmap, norm=norm, lw=0)
     for mark in marks:
         ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k", ms=13, label=mark.label)
-    if x_log:
-        ax.set_xscale("log")
-    if y_log:
-        ax.set_yscale("log")
+    for log, axis, v in ((x_log, ax.xaxis, x), (y_log, ax.yaxis, y)):
+        if log:
+            (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+            _plain_log_labels(axis, float(np.min(v)), float(np.max(v)))
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     fig.colorbar(dots, ax=ax, label=c_label)

@@ -41,8 +41,12 @@ CPU devices. Each finished chunk is written atomically to ``DIR/chunks/chunk_NNN
 (with the sweep's fingerprint); ``resume=True`` skips the chunks already there. When every
 process is done (a barrier over :func:`jax.experimental.multihost_utils.sync_global_devices`),
 process 0 streams the chunks into ``DIR/sweep.npz`` one field and one chunk at a time (so
-memory stays bounded by the chunk size), draws the figures and writes ``DIR/sweep.json`` last.
-All processes must see ``DIR`` (a shared file system across hosts).
+memory stays bounded by the chunk size; the figures read at most :data:`MAP_POINTS` squared
+points of a field), draws the figures and writes ``DIR/sweep.json`` last. All processes must
+see ``DIR`` (a shared file system across hosts). Results do not depend on the number of
+processes; with another number of devices per process the per-device shards have another
+shape, which changes the rounding (about ``1e-10`` relative in the drift, a ``1e-6`` fraction
+of the velocities it averages at ``eps = delta = 1e-3``).
 
 Fields (per point, float64 unless said; units of DESIGN.md §1):
 
@@ -471,7 +475,7 @@ def _check_end(spec: SweepSpec, model: str, axis: Axis, value: float, t: _Table)
         simulate(robot, stroke, eps=eps, hydro=model, samples=base.model.samples)
     except StrokeInfeasibleError:
         pass  # recorded per point (feasible = false), not refused
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, FloatingPointError) as err:
         raise t.error(axis.name, f"at {axis.name} = {value!r}: {_one_line(str(err))}") from err
 
 
@@ -810,7 +814,8 @@ class _Evaluator:
 
     def __init__(self, spec: SweepSpec, devices: tuple[jax.Device, ...]) -> None:
         self.spec, self.devices = spec, devices
-        self.size = _padded_size(spec.chunk, len(devices))
+        # a sweep smaller than a chunk is not padded up to one
+        self.size = _padded_size(min(spec.chunk, spec.points), len(devices))
         started = time.perf_counter()
         self.programs = {}
         for model in spec.models:
@@ -990,7 +995,8 @@ def _prepare(out: Path, spec: SweepSpec, fingerprint: str, resume: bool) -> None
     if out.exists() and not out.is_dir():
         raise SweepUsageError(f"--out {str(out)!r} exists and is not a directory")
     marker = out / "chunks" / "spec.json"
-    if marker.exists():
+    chunks = _existing_chunks(out)
+    if marker.exists() and chunks:
         try:
             theirs = json.loads(marker.read_text()).get("fingerprint")
         except (OSError, ValueError):
@@ -1000,7 +1006,6 @@ def _prepare(out: Path, spec: SweepSpec, fingerprint: str, resume: bool) -> None
                 f"{str(out)!r} holds the chunks of another sweep (its config, axes or chunk "
                 "size differ); choose another --out"
             )
-    chunks = _existing_chunks(out)
     if chunks and not resume:
         raise SweepUsageError(
             f"{str(out)!r} already holds {len(chunks)} finished chunk(s) of this sweep; pass "
@@ -1053,6 +1058,8 @@ def run_sweep(
     missing = [c for c in range(spec.chunks) if not _chunk_done(out, spec, fingerprint, c)]
     if missing:
         raise OSError(f"chunk files missing or unreadable in {out / 'chunks'}: {missing[:5]}")
+    for stale in (out / "chunks").glob(".chunk_*.tmp"):  # torn writes of interrupted runs
+        stale.unlink(missing_ok=True)
     return _assemble(spec, out, fingerprint, figures, stats, processes, len(devs))
 
 
@@ -1295,7 +1302,7 @@ SCATTER_POINTS = 200_000
 _AXIS_LABELS = {
     "Phi": r"mean half-angle between the arms $\Phi$ [rad]",
     "rho": r"radius ratio $\rho = R_1 / R_0$",
-    "theta": r"phase lag $\theta$ of $\tilde\phi$ behind $\tilde l$ [rad]",
+    "theta": r"phase lag $\theta$ of the harmonic stroke [rad]",
     "eps": r"stroke amplitude $\varepsilon$",
     "delta": r"sphere size $\delta = 3 R_\mathrm{char} / (2L)$",
 }
@@ -1456,7 +1463,7 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
     e_label, v_label = r"$E / (\varepsilon^2 \delta^2)$", r"$V / (\varepsilon^2 \delta)$"
     if spec.mode == "evaluate":
         v, v0 = get("drift"), get("drift_asymptotic")
-        defined = np.abs(v0) > 0.05 * np.nanmax(np.abs(v0))
+        defined = np.abs(v0 / unit) > 0.05 * np.nanmax(np.abs(v0 / unit))
         return [
             _Figure(
                 "drift_map", "Drift of the simulated robot", v_label, v / unit, centre=0.0,
@@ -1499,7 +1506,8 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
             )
         )  # fmt: skip
     if asym is not None:
-        defined = np.abs(asym) > 0.05 * np.nanmax(np.abs(asym))
+        scaled = asym / (unit * delta if eff else unit)
+        defined = np.abs(scaled) > 0.05 * np.nanmax(np.abs(scaled))
         out.append(
             _Figure(
                 "value_ratio_map", "Optimum over its small-amplitude value",
