@@ -655,15 +655,18 @@ FOUND = {
         '[objective]\nkind = "efficiency"\nstroke = "fourier"\nbudget = "power"\npower = 1e308\n',
         "[objective] power = 1e+308: the starting stroke it gives is infeasible",
     ),
-    # FloatingPointError "please report this": the radii overflow when normalised
+    # FloatingPointError "please report this" (or now a misleading "not dissipative"): the
+    # drag radii overflow or underflow
+    "rho huge": ("[robot]\nrho = 1e308\n", "[robot] rho = 1e+308: gives drag radii [0."),
     "radii huge": (
         '[robot]\nkind = "linear"\nradii = [1e308, 1e308, 1e308]\n',
-        "[robot]: simulating this robot with the configured stroke gives non-finite numbers",
+        "[robot] radii = [1e+308, 1e+308, 1e+308]: gives drag radii [nan nan nan]",
     ),
     # the paper's resistance is indefinite here: negative power, efficiency printed as 0
+    # (named against [model] hydro, see test_model_breakdown_names_hydro)
     "negative power": (
         '[robot]\nPhi = 2.369\nrho = 0.28\ndelta = 0.44\n[model]\nhydro = "paper"\n',
-        '[model] hydro = "paper": gives a negative power',
+        "resistance is not positive definite",
     ),
     # an empty key printed as "[robot] = 1"
     "empty key": ('[robot]\n"" = 1\n', '[robot] "" = 1: unknown key; valid keys: kind, Phi, rho'),
@@ -717,3 +720,13 @@ def test_out_the_file_system_refuses_fails_in_one_line(command: str):
         assert stdout == "" and stderr.count("\n") == 1, stderr
         assert stderr.startswith("vswim: error: ") and "File name too long" in stderr, stderr
         assert list(cwd.iterdir()) == []
+
+
+def test_model_breakdown_names_hydro():
+    """The paper's first-order resistance is indefinite at Phi = 2.369, rho = 0.28,
+    delta = 0.44: the refusal names ``[model] hydro``."""
+    with workspace() as (config_dir, _):
+        path = config_dir / "c.toml"
+        path.write_text(merged(FOUND["negative power"][0]), encoding="utf-8")
+        status, _, stderr = run_cli(["evaluate", str(path), "--out", "out", "--no-figures"])
+        assert status == 2 and f'{path}: [model] hydro = "paper": ' in stderr, stderr

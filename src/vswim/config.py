@@ -93,6 +93,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from vswim import dynamics as _dynamics
 from vswim.analytic import RHO_MAX_DRIFT
 from vswim.dynamics import StrokeInfeasibleError, SwimResult, simulate
 from vswim.geometry import LinearRobot, VRobot
@@ -152,6 +153,9 @@ MAX_MEMORY: int = 1000
 #: ``a^2 delta``, is a fraction ``a delta`` of the velocities it averages, and float64 rounds
 #: those to about ``1e-16``, so below this the drift's relative error exceeds about ``1e-6``.
 MIN_RESOLVED: float = 1e-10
+#: :func:`vswim.simulate`'s error for a model that does not dissipate at the configured
+#: geometry, where the library has it (``()`` otherwise, and :func:`_check_dissipative` finds it).
+_MODEL_BREAKDOWN: Any = getattr(_dynamics, "ModelBreakdownError", ())
 #: Longest file name (one path component, in bytes) most file systems allow.
 _NAME_MAX = 255
 
@@ -422,7 +426,14 @@ class RobotConfig:
                 t.forbid(key, 'applies only to kind = "v"; the linear robot takes radii')
             radii = t.get_floats("radii") if "radii" in t.data else (1.0, 1.0, 1.0)
             cfg = cls(kind, None, None, delta, radii)
-        t.library(lambda: _robot_from(cfg), cls.KEYS)
+        robot = t.library(lambda: _robot_from(cfg), cls.KEYS)
+        drag = np.asarray(robot.drag_radii())
+        if not np.all(np.isfinite(drag) & (drag > 0)):
+            raise t.error(
+                "rho" if kind == "v" else "radii",
+                f"gives drag radii {np.array2string(drag, precision=3)} (normalised to sum 3) "
+                "that float64 cannot hold: use values closer to order one",
+            )
         return cfg
 
     def to_dict(self) -> dict[str, Any]:
@@ -1022,6 +1033,8 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     except FloatingPointError as err:
         raise tables["robot"].error(None, _non_finite(err)) from err
     except (TypeError, ValueError) as err:
+        if isinstance(err, _MODEL_BREAKDOWN):
+            raise model_t.error("hydro", _one_line(str(err))) from err
         name = str(err).partition(" ")[0]
         table = model_t if name in ModelConfig.KEYS else stroke_t
         raise table.translate(err, ("eps", "hydro", "samples"), None) from err
