@@ -458,6 +458,38 @@ def test_non_positive_arm_is_refused():
         vswim.simulate(vswim.LinearRobot(0.01), STROKE, eps=1.2, samples=16)
 
 
+def test_drag_is_the_rigid_translation_resistance():
+    # paper model: dragging the frozen V along x at unit speed takes
+    # R0 + 2 R1 - 2 delta [2 R0 R1 (1 + cos^2 phi) / l + R1^2 / (2 l sin phi)]
+    robot = vswim.VRobot(0.9, 0.7, 0.05)
+    res = vswim.simulate(robot, vswim.harmonic_stroke(1.0), eps=0.2, samples=16)
+    r0, r1 = 3 / (1 + 2 * 0.7), 3 * 0.7 / (1 + 2 * 0.7)
+    l, phi = np.asarray(res.shape).T
+    want = (
+        r0
+        + 2 * r1
+        - 2 * 0.05 * (2 * r0 * r1 * (1 + np.cos(phi) ** 2) / l + r1**2 / (2 * l * np.sin(phi)))
+    )
+    np.testing.assert_allclose(res.drag, want, rtol=1e-13)
+    # and for the linear robot (general solve) under oseen it is the sum of the
+    # resistances of a rigid rod: positive and below sum R = 3
+    lin = vswim.simulate(vswim.LinearRobot(0.1), STROKE, eps=0.2, hydro="oseen", samples=16)
+    assert np.all((np.asarray(lin.drag) > 0) & (np.asarray(lin.drag) < 3))
+
+
+def test_non_dissipative_model_is_refused():
+    # delta = 0.3, rho = 1, Phi = 0.35: by the formula above the paper's drag of the frozen
+    # shape is negative where the arms close (l sin phi ~ 0.3), so its drift means nothing
+    robot = vswim.VRobot(0.35, 1.0, 0.3)
+    stroke = vswim.harmonic_stroke(np.pi / 2)
+    with pytest.raises(vswim.ModelBreakdownError, match="'paper' model is not dissipative"):
+        vswim.simulate(robot, stroke, eps=0.1, samples=32)
+    res = jax.jit(lambda r: vswim.simulate(r, stroke, eps=0.1, samples=32))(robot)
+    assert not bool(vswim.is_dissipative(res)) and float(jnp.min(res.drag)) < 0
+    # the physical models stay dissipative there
+    assert bool(vswim.is_dissipative(vswim.simulate(robot, stroke, eps=0.1, hydro="rpy")))
+
+
 def test_simulate_with_x64_off_is_a_clear_error():
     code = (
         "import jax, numpy as np\n"

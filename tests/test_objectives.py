@@ -207,6 +207,18 @@ def test_infeasible_stroke_has_infinite_loss():
     assert float(ev.min_arm) < 0 and float(ev.loss) == np.inf
 
 
+def test_non_dissipative_model_has_infinite_loss():
+    # the paper's resistance at delta = 0.3 with the arms nearly closed (Phi = 0.35) gives the
+    # frozen shape a negative drag (test_dynamics derives it): its drift has a pole nearby
+    pb = problem(robot=vswim.VRobot(0.35, 1.0, 0.3), eps=0.1)
+    ev = jax.jit(evaluate)(pb, initial_parameters(pb, HARMONIC))
+    assert float(ev.clearance) > 0 and float(ev.min_arm) > 0 and float(ev.angle_margin) > 0
+    assert not bool(ev.dissipative) and float(ev.loss) == np.inf
+    ok = jax.jit(evaluate)(problem(robot=vswim.VRobot(1.0, 1.0, 0.3), eps=0.1),
+                           initial_parameters(pb, HARMONIC))  # fmt: skip
+    assert bool(ok.dissipative) and np.isfinite(float(ok.loss))
+
+
 def test_clearance_barrier_is_the_documented_formula_and_zero_far_from_contact():
     base = problem(eps=0.3, hydro="rpy", robot=vswim.VRobot(1.2, 0.3, 0.05))
     params = initial_parameters(base, HARMONIC)

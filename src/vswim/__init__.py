@@ -9,9 +9,11 @@ from importlib.metadata import PackageNotFoundError, version
 from vswim import analytic as analytic
 from vswim._checks import PrecisionError as PrecisionError
 from vswim.dynamics import Instant as Instant
+from vswim.dynamics import ModelBreakdownError as ModelBreakdownError
 from vswim.dynamics import StrokeInfeasibleError as StrokeInfeasibleError
 from vswim.dynamics import SwimResult as SwimResult
 from vswim.dynamics import instantaneous as instantaneous
+from vswim.dynamics import is_dissipative as is_dissipative
 from vswim.dynamics import simulate as simulate
 from vswim.geometry import LinearRobot as LinearRobot
 from vswim.geometry import VRobot as VRobot

@@ -44,10 +44,12 @@ from vswim.stroke import FourierStroke, sample_times, synthesise
 
 __all__ = [
     "Instant",
+    "ModelBreakdownError",
     "StrokeInfeasibleError",
     "SwimResult",
     "instantaneous",
     "instantaneous_general",
+    "is_dissipative",
     "mirror_instantaneous",
     "simulate",
 ]
@@ -55,6 +57,11 @@ __all__ = [
 
 class StrokeInfeasibleError(ValueError):
     """A stroke makes two spheres overlap, or an arm length non-positive, at some instant."""
+
+
+class ModelBreakdownError(ValueError):
+    """The hydrodynamic model is not dissipative (its resistance is not positive definite) at
+    some instant of the stroke, so what it predicts there is not physics."""
 
 
 class Instant(NamedTuple):
@@ -66,6 +73,8 @@ class Instant(NamedTuple):
         forces: hydrodynamic friction forces ``F_nu`` on the spheres, shape ``(n, 2)``.
         multipliers: ``lambda = -J^T F``, one per shape coordinate (V-robot: ``(f, g)``).
         power: ``-sum_nu F_nu . v_nu``, the rate of work of the arms on the fluid.
+        drag: the force that drags the frozen shape rigidly along ``x`` at unit speed,
+            ``e_x . T^T R T e_x``; positive for any dissipative model.
     """
 
     body_velocity: jax.Array
@@ -73,6 +82,7 @@ class Instant(NamedTuple):
     forces: jax.Array
     multipliers: jax.Array
     power: jax.Array
+    drag: jax.Array
 
 
 class SwimResult(NamedTuple):
@@ -89,7 +99,8 @@ class SwimResult(NamedTuple):
     ``positions`` of the sphere centres in the lab frame, starting from the body origin at
     ``(0, 0)`` with heading 0, ``(N, n, 2)``; ``heading`` ``alpha``, ``(N,)``; ``clearance``,
     the smallest gap ``|x_nu - x_mu| - a_nu - a_mu`` between sphere surfaces, ``(N,)``;
-    ``arm_lengths``, ``(N, number of arms)``.
+    ``arm_lengths``, ``(N, number of arms)``; ``drag``, the force that drags the frozen shape
+    rigidly along ``x`` at unit speed, ``(N,)`` (positive for a dissipative model).
 
     Over the whole period: ``displacement`` of the body origin, ``(2,)``, and ``rotation``.
     """
@@ -108,6 +119,7 @@ class SwimResult(NamedTuple):
     heading: jax.Array
     clearance: jax.Array
     arm_lengths: jax.Array
+    drag: jax.Array
     displacement: jax.Array
     rotation: jax.Array
 
@@ -157,6 +169,7 @@ def instantaneous_general(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: 
         forces=forces.reshape(b.shape),
         multipliers=-j_t_f,
         power=-(forces @ v),
+        drag=balance[0, 0],
     )
 
 
@@ -227,6 +240,7 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
         forces=forces,
         multipliers=jnp.stack([tension, moment]),
         power=-(fa * ux + 2.0 * (fb * (ux + u) + fc * w)),
+        drag=k_h[0] + k_h[1],
     )
 
 
@@ -317,6 +331,7 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, s
         heading=heading,
         clearance=jax.vmap(lambda x: _clearance(robot, x))(b),
         arm_lengths=jax.vmap(robot.arm_lengths)(shape.q),
+        drag=inst.drag,
         displacement=displacement,
         rotation=rotation,
     )
@@ -354,8 +369,10 @@ def simulate(
         PrecisionError: JAX's x64 mode is off.
         ValueError: an argument is out of range (the message names it).
         StrokeInfeasibleError: with concrete inputs, two spheres overlap or an arm length is
-            non-positive at some sample. Under ``jit``/``vmap`` check ``result.clearance > 0``
-            and ``result.arm_lengths > 0``.
+            non-positive at some sample.
+        ModelBreakdownError: with concrete inputs, the model is not dissipative at some sample
+            (:func:`is_dissipative`). Under ``jit``/``vmap`` check ``result.clearance > 0``,
+            ``result.arm_lengths > 0`` and :func:`is_dissipative` instead.
     """
     require_x64("vswim.simulate")
     check_model(hydro)
@@ -386,12 +403,22 @@ def simulate(
     result = _simulate_jit(robot, stroke, eps, hydro=hydro, samples=samples)
     leaves = jax.tree_util.tree_leaves((robot, stroke, eps))
     if all(is_concrete(x) for x in leaves):
-        _check_feasible(robot, result)
+        _check_feasible(robot, result, hydro)
     return result
 
 
-def _check_feasible(robot: Robot, result: SwimResult) -> None:
-    """Raise :class:`StrokeInfeasibleError` or ``FloatingPointError`` for a bad concrete result."""
+def is_dissipative(result: SwimResult) -> jax.Array:
+    """Whether the model dissipates at every sample: a positive drag and a power that is not
+    negative beyond rounding. Where it fails, the model's resistance is not positive definite
+    (the paper's first-order resistance at large ``delta`` with spheres close, for instance)
+    and its drift is not physics: near such a geometry the drift grows without bound."""
+    power = result.instantaneous_power
+    return (jnp.min(result.drag) > 0) & (jnp.min(power) >= -1e-9 * jnp.max(jnp.abs(power)))
+
+
+def _check_feasible(robot: Robot, result: SwimResult, hydro: str) -> None:
+    """Raise :class:`StrokeInfeasibleError`, :class:`ModelBreakdownError` or
+    ``FloatingPointError`` for a bad concrete result."""
     arms = np.asarray(result.arm_lengths)
     if np.any(arms <= 0):
         j, i = np.unravel_index(np.argmin(arms), arms.shape)
@@ -407,6 +434,16 @@ def _check_feasible(robot: Robot, result: SwimResult) -> None:
             f"the stroke makes spheres overlap (gap {clearance[j]:.4g} L between surfaces) at "
             f"tau = {float(result.tau[j]):.4g}; sphere centres must stay farther apart than the "
             "sum of their radii a = (2 delta / 3) R: reduce eps or delta, or open the angle Phi"
+        )
+    if not bool(is_dissipative(result)):
+        drag, power = np.asarray(result.drag), np.asarray(result.instantaneous_power)
+        j = int(np.argmin(drag)) if np.min(drag) <= 0 else int(np.argmin(power))
+        raise ModelBreakdownError(
+            f"the {hydro!r} model is not dissipative for this robot and stroke (drag "
+            f"{drag[j]:.4g}, power {power[j]:.4g} at tau = {float(result.tau[j]):.4g}): its "
+            f"resistance is not positive definite at delta = {float(robot.delta):.4g} with "
+            "spheres this close, so its drift is meaningless; use hydro = 'rpy', a smaller "
+            "delta or a wider V"
         )
     for name in ("drift", "power", "efficiency"):
         if not np.isfinite(float(getattr(result, name))):

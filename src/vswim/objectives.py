@@ -65,7 +65,7 @@ import numpy as np
 from vswim import analytic
 from vswim._checks import as_float64, require_x64
 from vswim._pytree import pytree_dataclass, static_field
-from vswim.dynamics import SwimResult, simulate
+from vswim.dynamics import SwimResult, is_dissipative, simulate
 from vswim.geometry import LinearRobot, VRobot
 from vswim.hydrodynamics import check_model
 from vswim.stroke import FourierStroke, harmonic_stroke
@@ -317,6 +317,9 @@ class Evaluation(NamedTuple):
         min_arm: the smallest arm length over the period (> 0 if feasible).
         angle_margin: for the V-robot, the smallest of ``phi`` and ``pi - phi`` over the period
             (> 0 if feasible); ``pi / 2`` for robots without an angle.
+        dissipative: whether the model dissipates at every sample
+            (:func:`vswim.dynamics.is_dissipative`; the paper's first-order resistance does not
+            at large ``delta`` with spheres close, where its drift has a pole).
     """
 
     loss: jax.Array
@@ -327,6 +330,7 @@ class Evaluation(NamedTuple):
     clearance: jax.Array
     min_arm: jax.Array
     angle_margin: jax.Array
+    dissipative: jax.Array
 
 
 def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
@@ -341,14 +345,15 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
     sign = 1.0 if problem.objective == "reverse" else -1.0
     scaled = sign * value / problem.scale
     clearance = jnp.min(res.clearance)
-    min_arm = jnp.min(jax.vmap(robot.arm_lengths)(res.shape))
+    min_arm = jnp.min(res.arm_lengths)
     angle_margin = jnp.asarray(0.5 * jnp.pi)
     if isinstance(robot, VRobot):
         phi = res.shape[:, 1]
         angle_margin = jnp.min(jnp.minimum(phi, jnp.pi - phi))
     if problem.min_clearance > 0:
         scaled = scaled + _clearance_barrier(res.clearance, problem.min_clearance)
-    feasible = (clearance > 0) & (min_arm > 0) & (angle_margin > 0)
+    dissipative = is_dissipative(res)
+    feasible = (clearance > 0) & (min_arm > 0) & (angle_margin > 0) & dissipative
     return Evaluation(
         loss=jnp.where(feasible, scaled, jnp.inf),
         value=value,
@@ -358,6 +363,7 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
         clearance=clearance,
         min_arm=min_arm,
         angle_margin=angle_margin,
+        dissipative=dissipative,
     )
 
 

@@ -62,6 +62,7 @@ FAILURES: tuple[str, ...] = (
     "the spheres overlap (clearance <= 0)",
     "an arm length is not positive",
     "the angle phi leaves (0, pi)",
+    "the model is not dissipative here (its resistance is not positive definite)",
 )
 
 
@@ -237,14 +238,14 @@ def _measure(problem: Problem, params):
 
 def _verdict(value: jax.Array, gnorm: jax.Array, ev: Evaluation) -> jax.Array:
     """0 for a good iterate (finite loss and gradient, spheres apart, arms positive, the angle
-    in ``(0, pi)``), else the index into :data:`FAILURES` of what is wrong (infeasibility first:
-    it makes the loss ``+inf``)."""
-    feasible = (ev.clearance > 0) & (ev.min_arm > 0) & (ev.angle_margin > 0)
+    in ``(0, pi)``, a dissipative model), else the index into :data:`FAILURES` of what is wrong
+    (infeasibility first: it makes the loss ``+inf``)."""
+    feasible = (ev.clearance > 0) & (ev.min_arm > 0) & (ev.angle_margin > 0) & ev.dissipative
     good = jnp.isfinite(value) & jnp.isfinite(gnorm) & feasible
     reason = jnp.select(
-        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~jnp.isfinite(value),
-         ~jnp.isfinite(gnorm)],
-        [4, 5, 3, 1, 2],
+        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~ev.dissipative,
+         ~jnp.isfinite(value), ~jnp.isfinite(gnorm)],
+        [4, 5, 3, 6, 1, 2],
         default=1,
     )  # fmt: skip
     return jnp.where(good, 0, reason).astype(jnp.int32)
