@@ -310,13 +310,32 @@ def test_two_processes_give_the_one_process_result(tmp_path):
         assert done == set(range(i, 5, 2))
 
 
+def test_two_forced_cpu_devices_shard_each_chunk_and_agree_to_rounding(tmp_path):
+    """Each chunk split over 2 devices: the shards have another shape than on one device, so
+    XLA may round differently; the drift, a 1e-4 fraction of the velocities it averages at
+    eps = delta = 1e-2, agrees to about 1e-16 / 1e-4 of its size, the rest to float64."""
+    doc = _doc({"Phi": {"low": 0.6, "high": 2.5, "num": 25}, "rho": [0.1, 0.5, 2.0]},
+               {"chunk": 30}, eps=1e-2, delta=1e-2)  # fmt: skip
+    config = _write_config(tmp_path / "dev.toml", doc)
+    one = sweep.run_sweep(sweep.load_sweep(config), tmp_path / "one", figures=False)
+    env = _env() | {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    argv = [VSWIM, "sweep", str(config), "--out", str(tmp_path / "two"), "--no-figures", "-q"]
+    done = subprocess.run(argv, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    two = sweep.load_result(tmp_path / "two")
+    assert two.description["run"]["devices_per_process"] == 2
+    for name, rtol in (("drift", 1e-9), ("power", 1e-14), ("clearance", 1e-14)):
+        a, b = one.fields[name], two.fields[name]
+        np.testing.assert_allclose(b, a, rtol=0, atol=rtol * np.abs(a).max())
+
+
 def _drift_doc(num: int, chunk: int) -> dict:
     axes = {"Phi": {"low": 0.6, "high": 2.5, "num": num}, "rho": [0.2, 0.5, 1.0, 2.0]}
     return _doc(axes, {"chunk": chunk})
 
 
 def test_a_killed_sweep_resumed_gives_the_uninterrupted_result(tmp_path):
-    config = _write_config(tmp_path / "kill.toml", _drift_doc(40000, 1000))  # 160 chunks
+    config = _write_config(tmp_path / "kill.toml", _drift_doc(20000, 500))  # 160 chunks
     spec = sweep.load_sweep(config)
     whole = tmp_path / "whole"
     sweep.run_sweep(spec, whole, figures=False)

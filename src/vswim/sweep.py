@@ -45,8 +45,8 @@ memory stays bounded by the chunk size; the figures read at most :data:`MAP_POIN
 points of a field), draws the figures and writes ``DIR/sweep.json`` last. All processes must
 see ``DIR`` (a shared file system across hosts). Results do not depend on the number of
 processes; with another number of devices per process the per-device shards have another
-shape, which changes the rounding (about ``1e-10`` relative in the drift, a ``1e-6`` fraction
-of the velocities it averages at ``eps = delta = 1e-3``).
+shape, which changes the rounding (differences of about ``1e-10`` of the largest drift at
+``eps = delta = 1e-3``, where the drift is a ``1e-6`` fraction of the velocities it averages).
 
 Fields (per point, float64 unless said; units of DESIGN.md §1):
 
@@ -1727,7 +1727,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--resume", action="store_true", help="keep the finished chunks in DIR, compute the rest"
     )
     parser.add_argument("--no-figures", action="store_true", help="do not draw the PNG maps")
-    parser.add_argument("--quiet", action="store_true", help="no per-chunk progress on stderr")
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="no per-chunk progress on stderr"
+    )
     group = parser.add_argument_group("several processes (jax.distributed)")
     group.add_argument(
         "--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator service"
