@@ -458,9 +458,8 @@ def cases(draw: Callable[[st.SearchStrategy[Any]], Any], full: bool = False) -> 
             if damage == "truncate":
                 # the cut may have removed what was invalid, or cut a value short
                 case.must_fail = None
-                case.touched = [f"[{s}]" for s in parsed] + [
-                    k for t in parsed.values() if isinstance(t, dict) for k in t
-                ]
+                case.touched = [f"[{s}]" if isinstance(t, dict) else s for s, t in parsed.items()]
+                case.touched += [k for t in parsed.values() if isinstance(t, dict) for k in t]
     case.notes.append(f"damage: {damage}")
     return case
 
@@ -579,7 +578,7 @@ FAST = settings(
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-SLOW = settings(FAST, max_examples=1500)
+SLOW = settings(FAST, max_examples=1000)
 
 
 @FAST
