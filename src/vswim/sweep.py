@@ -1347,8 +1347,8 @@ def _plane(spec: SweepSpec) -> _Plane | None:
     drawn = varying[:2]
     picks: list[np.ndarray] = []
     for k, n in enumerate(shape):
-        if k in drawn:
-            picks.append(np.arange(0, n, -(-n // MAP_POINTS)))
+        if k in drawn:  # strided, the last value kept so that the map spans the axis
+            picks.append(np.unique(np.append(np.arange(0, n, -(-n // MAP_POINTS)), n - 1)))
         else:
             picks.append(np.array([n // 2]))
     mesh = np.meshgrid(*picks, indexing="ij")
