@@ -915,6 +915,10 @@ def initialise_distributed(
     environment variables ``JAX_COORDINATOR_ADDRESS``, ``JAX_NUM_PROCESSES``,
     ``JAX_PROCESS_ID`` set, or ``auto`` (then JAX detects Slurm, Open MPI and the like). Must
     run before JAX creates any array. Without any of these, one process.
+
+    Raises:
+        SweepUsageError: :func:`jax.distributed.initialize` refused (e.g. ``auto`` outside a
+            cluster it knows, or an incomplete set of arguments).
     """
     env = os.environ
     coordinator = coordinator or env.get("JAX_COORDINATOR_ADDRESS") or None
@@ -924,9 +928,14 @@ def initialise_distributed(
         process_id = int(env["JAX_PROCESS_ID"])
     asked = auto or any(v is not None for v in (coordinator, num_processes, process_id))
     if asked and not jax.distributed.is_initialized():
-        jax.distributed.initialize(
-            coordinator_address=coordinator, num_processes=num_processes, process_id=process_id
-        )
+        try:
+            jax.distributed.initialize(
+                coordinator_address=coordinator, num_processes=num_processes,
+                process_id=process_id,
+            )  # fmt: skip
+        except (ValueError, RuntimeError) as err:
+            message = f"jax.distributed.initialize failed: {_one_line(str(err))}"
+            raise SweepUsageError(message) from err
     return jax.process_index(), jax.process_count()
 
 
