@@ -85,7 +85,7 @@ import sys
 import time
 import tomllib
 import zipfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -548,7 +548,9 @@ def _point(
     return robot, stroke, x.get("eps", base.stroke.eps)
 
 
-def _asymptotic_drift(robot, stroke, eps, hydro: str) -> jax.Array:
+def _asymptotic_drift(
+    robot: VRobot | LinearRobot, stroke: FourierStroke, eps: Any, hydro: str
+) -> jax.Array:
     """Leading-order drift in ``eps`` and ``delta`` (eq. V, or Golestanian & Ajdari's)."""
     if isinstance(robot, VRobot):
         return analytic.drift(robot.Phi, robot.rho, robot.delta, eps, stroke, hydro)
@@ -862,11 +864,11 @@ class _AtomicFile:
         self.path = path
         self.tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
 
-    def __enter__(self):
+    def __enter__(self) -> io.BufferedWriter:
         self.handle = open(self.tmp, "xb")
         return self.handle
 
-    def __exit__(self, kind, value, traceback) -> None:
+    def __exit__(self, kind: type | None, value: object, traceback: object) -> None:
         self.handle.close()
         if kind is None:
             os.replace(self.tmp, self.path)
@@ -874,7 +876,9 @@ class _AtomicFile:
             self.tmp.unlink(missing_ok=True)
 
 
-def _write_chunk(out: Path, spec: SweepSpec, fingerprint: str, c: int, fields) -> None:
+def _write_chunk(
+    out: Path, spec: SweepSpec, fingerprint: str, c: int, fields: Mapping[str, np.ndarray]
+) -> None:
     m, start, stop = spec.chunk_range(c)
     meta = {"fingerprint": np.array(fingerprint), "chunk": np.array(c),
             "model": np.array(m), "start": np.array(start), "stop": np.array(stop)}  # fmt: skip
@@ -1137,7 +1141,7 @@ def _stream_npz(path: Path, spec: SweepSpec, out: Path, extra: Mapping[str, np.n
 
 
 def _stream_entry(
-    zf: zipfile.ZipFile, name: str, dtype: np.dtype, shape: tuple[int, ...], parts
+    zf: zipfile.ZipFile, name: str, dtype: np.dtype, shape: tuple[int, ...], parts: Iterable[Any]
 ) -> None:
     info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
     header = {"descr": np.lib.format.dtype_to_descr(np.dtype(dtype)), "fortran_order": False,
@@ -1374,7 +1378,7 @@ def _plane(spec: SweepSpec) -> _Plane | None:
     )
 
 
-def _paper_marks(plane: _Plane, table) -> list:
+def _paper_marks(plane: _Plane, table: tuple) -> list:
     """The paper's extrema, where the figure's axes are ``(Phi, rho)`` and they lie inside."""
     from vswim.plots import SweepMark
 
