@@ -441,9 +441,6 @@ ENTRY_POINTS = {
     ),
     "reproduce.claims": lambda b: reproduce.claims(),
     "reproduce.robot_comparison": lambda b: reproduce.robot_comparison(),
-}
-#: Public entry points that do not check yet (modules this work may not edit; see issue 6).
-UNCHECKED = {
     "vswim.instantaneous": lambda b: vswim.instantaneous(
         b[0], np.array([1.0, 1.2]), np.array([0.1, 0.1]), "paper"
     ),
@@ -467,13 +464,6 @@ def test_single_precision_is_refused_by_every_analytic_function(name):
     """The check comes first: even without arguments the error is about precision."""
     with x64_off(), pytest.raises(vswim.PrecisionError, match="x64 mode is off"):
         getattr(analytic, name)()
-
-
-@pytest.mark.xfail(strict=True, reason="no x64 check yet (dynamics.py, objectives.py)")
-@pytest.mark.parametrize("name", list(UNCHECKED))
-def test_single_precision_is_refused_by_the_helpers_too(name, built):
-    with x64_off(), pytest.raises(vswim.PrecisionError):
-        UNCHECKED[name](built)
 
 
 def test_float32_inputs_are_computed_in_float64():

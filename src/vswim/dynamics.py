@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._checks import as_float64, check_range, is_concrete, require_x64
+from vswim._checks import as_float64, check_range, is_concrete, needs_x64, require_x64
 from vswim._linalg import solve_small
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 from vswim.hydrodynamics import (
@@ -133,6 +133,7 @@ def rigid_modes(b: jax.Array) -> jax.Array:
     return jnp.stack([ux, uy, omega], axis=1)
 
 
+@needs_x64
 def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
     """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
 

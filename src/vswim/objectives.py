@@ -63,7 +63,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim import analytic
-from vswim._checks import as_float64, require_x64
+from vswim._checks import as_float64, needs_x64, require_x64
 from vswim._pytree import pytree_dataclass, static_field
 from vswim.dynamics import SwimResult, is_dissipative, simulate
 from vswim.geometry import LinearRobot, VRobot
@@ -198,6 +198,7 @@ def _choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
 
 
+@needs_x64
 def coefficient_norm(stroke: FourierStroke) -> jax.Array:
     """L2 norm ``A = sqrt(sum C^2 + S^2)`` of all coefficients (``sqrt(2)``: the paper's stroke).
 
@@ -380,6 +381,7 @@ def loss(problem: Problem, params: dict[str, jax.Array]) -> jax.Array:
     return evaluate(problem, params).loss
 
 
+@needs_x64
 def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax.Array]:
     """Unconstrained parameters reproducing ``stroke`` (as far as the family allows) and the
     problem's robot.
@@ -422,6 +424,7 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
     return params
 
 
+@needs_x64
 def random_parameters(problem: Problem, key: jax.Array, starts: int) -> dict[str, jax.Array]:
     """``starts`` random starting points (leading axis), spread over the whole feasible box:
 
