@@ -70,9 +70,10 @@ Limits that keep a run within memory and float64: ``samples <= MAX_SAMPLES`` (``
 ``memory <= MAX_MEMORY`` (1000); each stroke simulated (the initial one, and the starting stroke
 of a given ``amplitude`` or ``power`` budget, or of the unit-amplitude ``"phase"`` stroke) must
 satisfy ``eps max |q~| delta >= MIN_RESOLVED`` (``1e-10``), since its drift is that fraction of
-the velocities it averages; the model must dissipate at the configured geometry (a negative
-instantaneous power means that the ``paper`` model's first-order resistance is not positive
-definite there); ``[output] dir`` holds no control characters nor a name over 255 bytes.
+the velocities it averages; the drag radii must be finite and positive in float64; the model
+must dissipate at the configured geometry (:class:`vswim.ModelBreakdownError`: the ``paper``
+model's first-order resistance is not positive definite there); ``[output] dir`` holds no
+control characters nor a name over 255 bytes.
 
 To add a section: write a frozen dataclass with ``KEYS``, ``from_table`` and ``to_dict`` like
 those below, add it as a field of :class:`Config` and to :data:`SECTIONS`, and put checks that
@@ -93,9 +94,8 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from vswim import dynamics as _dynamics
 from vswim.analytic import RHO_MAX_DRIFT
-from vswim.dynamics import StrokeInfeasibleError, SwimResult, simulate
+from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, SwimResult, simulate
 from vswim.geometry import LinearRobot, VRobot
 from vswim.hydrodynamics import MODELS, check_model
 from vswim.objectives import (
@@ -153,9 +153,6 @@ MAX_MEMORY: int = 1000
 #: ``a^2 delta``, is a fraction ``a delta`` of the velocities it averages, and float64 rounds
 #: those to about ``1e-16``, so below this the drift's relative error exceeds about ``1e-6``.
 MIN_RESOLVED: float = 1e-10
-#: :func:`vswim.simulate`'s error for a model that does not dissipate at the configured
-#: geometry, where the library has it (``()`` otherwise, and :func:`_check_dissipative` finds it).
-_MODEL_BREAKDOWN: Any = getattr(_dynamics, "ModelBreakdownError", ())
 #: Longest file name (one path component, in bytes) most file systems allow.
 _NAME_MAX = 255
 
@@ -1002,10 +999,10 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     1. Run :func:`vswim.simulate` once on the configured stroke. This applies simulate's own
        checks of ``eps``, ``samples`` (at least ``2 K + 1``) and ``hydro``, and its
        feasibility check at every one of the configured samples: sphere surfaces must not touch
-       (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive. The
-       model must dissipate: a negative instantaneous power means that its resistance is not
-       positive definite at this geometry (the ``paper`` model's first-order resistance, for
-       spheres close compared with ``delta``), and then its drift means nothing.
+       (gap ``|x_nu - x_mu| - a_nu - a_mu > 0``) and arm lengths must stay positive; and the
+       model must dissipate (:class:`vswim.ModelBreakdownError`, reported against
+       ``[model] hydro``: the ``paper`` model's first-order resistance is not positive
+       definite for spheres close compared with ``delta``, and then its drift means nothing).
     2. Fill in ``[objective] amplitude`` / ``power`` from the initial stroke where they apply
        and are not given, build the :class:`vswim.objectives.Problem` (which refuses ill-posed
        combinations) and its starting point from the initial stroke. A given ``amplitude`` or
@@ -1033,12 +1030,11 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     except FloatingPointError as err:
         raise tables["robot"].error(None, _non_finite(err)) from err
     except (TypeError, ValueError) as err:
-        if isinstance(err, _MODEL_BREAKDOWN):
+        if isinstance(err, ModelBreakdownError):
             raise model_t.error("hydro", _one_line(str(err))) from err
         name = str(err).partition(" ")[0]
         table = model_t if name in ModelConfig.KEYS else stroke_t
         raise table.translate(err, ("eps", "hydro", "samples"), None) from err
-    _check_dissipative(cfg, initial, model_t)
 
     o = cfg.objective
     if o.budget == "power" and o.power is None:
@@ -1101,21 +1097,6 @@ def _check_resolved(
     excursion = _excursion(cfg, stroke)
     if not excursion * cfg.robot.delta >= MIN_RESOLVED:
         raise t.error(key, _unresolved(excursion, cfg.robot.delta, what))
-
-
-def _check_dissipative(cfg: Config, result: SwimResult, t: _Table) -> None:
-    """Refuse a model that gives a negative instantaneous power (beyond rounding) at the
-    configured geometry: its resistance is not positive definite there."""
-    power = np.asarray(result.instantaneous_power)
-    worst = int(np.argmin(power))
-    if power[worst] < -1e-9 * float(np.max(np.abs(power))):
-        raise t.error(
-            "hydro",
-            f"gives a negative power ({power[worst]:.3g} at tau = "
-            f"{float(result.tau[worst]):.4g}) for this [robot]: the model's resistance is not "
-            f"positive definite at delta = {cfg.robot.delta:.3g} with spheres this close, so "
-            'its drift means nothing; use hydro = "rpy" or a smaller delta',
-        )
 
 
 def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: _Table) -> None:
