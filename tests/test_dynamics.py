@@ -17,7 +17,12 @@ from jax.test_util import check_grads
 
 import vswim
 from vswim import analytic
-from vswim.dynamics import _lab_frame, instantaneous_general, mirror_instantaneous
+from vswim.dynamics import (
+    _lab_frame,
+    collinear_instantaneous,
+    instantaneous_general,
+    mirror_instantaneous,
+)
 
 SMALL = [  # (Phi, rho, theta): spread over the domain, away from the zeros of U
     (1.2, 0.3, np.pi / 2),
@@ -227,6 +232,35 @@ def test_v_robot_closed_form_equals_general_solve(hydro):
             return inst, grads
 
         return one(mirror_instantaneous), one(instantaneous_general)
+
+    fast, full = both(robots, q, dq)
+    for (path, want), got in zip(
+        jax.tree_util.tree_leaves_with_path(full), jax.tree.leaves(fast), strict=True
+    ):
+        want = np.asarray(want)
+        np.testing.assert_allclose(
+            got, want, rtol=0, atol=1e-12 * (1 + np.abs(want).max()), err_msg=str(path)
+        )
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_linear_robot_axial_solve_equals_general_solve(hydro):
+    rng = np.random.default_rng(12)
+    n = 6
+    robots = jax.vmap(vswim.LinearRobot)(rng.uniform(0.01, 0.3, n), rng.uniform(0.5, 2.0, (n, 3)))
+    q = jnp.asarray(rng.uniform(0.6, 1.4, (n, 2)))
+    dq = jnp.asarray(rng.normal(size=(n, 2)))
+
+    @jax.jit
+    def both(robots, q, dq):
+        def one(solve):
+            inst = jax.vmap(lambda r, a, b: solve(r, a, b, hydro))(robots, q, dq)
+            grads = jax.vmap(jax.grad(_drift_plus_power, (0, 1, 2)), (0, 0, 0, None, None))(
+                robots, q, dq, solve, hydro
+            )
+            return inst, grads
+
+        return one(collinear_instantaneous), one(instantaneous_general)
 
     fast, full = both(robots, q, dq)
     for (path, want), got in zip(

@@ -137,11 +137,14 @@ def rigid_modes(b: jax.Array) -> jax.Array:
 def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
     """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
 
-    The symmetric V-robot takes the closed form of :func:`mirror_instantaneous`; any other
-    robot the general solve :func:`instantaneous_general`. Both give the same numbers.
+    The symmetric V-robot takes the closed form of :func:`mirror_instantaneous`, the linear
+    robot the ``3 x 3`` solve of :func:`collinear_instantaneous`, any other robot the general
+    solve :func:`instantaneous_general`. All give the same numbers.
     """
     if isinstance(robot, VRobot):
         return mirror_instantaneous(robot, q, q_rate, hydro)
+    if isinstance(robot, LinearRobot):
+        return collinear_instantaneous(robot, q, q_rate, hydro)
     return instantaneous_general(robot, q, q_rate, hydro)
 
 
@@ -171,6 +174,47 @@ def instantaneous_general(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: 
         multipliers=-j_t_f,
         power=-(forces @ v),
         drag=balance[0, 0],
+    )
+
+
+def collinear_instantaneous(
+    robot: LinearRobot, q: jax.Array, q_rate: jax.Array, hydro: str
+) -> Instant:
+    """Force- and torque-free motion of the linear robot from its ``3 x 3`` axial system.
+
+    With the spheres on the ``x`` axis every pair has ``n = e_x``, so the model matrix does not
+    couple ``x`` to ``y`` and the stroke moves the spheres along ``x`` only: ``U_y = Omega = 0``
+    and only the axial block ``X`` (``X_nu,nu = s_nu``, ``X_nu,mu = (alpha + beta) / r``)
+    matters. With ``K = X`` (``paper``) or ``K = X^-1`` (``oseen``, ``rpy``) the axial forces
+    are ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``.
+    """
+    x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
+    drag_radii = robot.drag_radii()
+    n = x.shape[0]
+    rows = [[self_coefficient(hydro, drag_radii[nu]) if nu == mu else None for mu in range(n)]
+            for nu in range(n)]  # fmt: skip
+    for nu, mu in itertools.combinations(range(n), 2):
+        dist = jnp.abs(x[mu] - x[nu])
+        alpha, beta = pair_coefficients(hydro, dist, drag_radii[nu], drag_radii[mu], robot.delta)
+        rows[nu][mu] = rows[mu][nu] = (alpha + beta) / dist
+    matrix = jnp.stack([jnp.stack(row) for row in rows])
+    rhs = jnp.stack([jnp.ones_like(v_shape), v_shape], axis=1)
+    k_rhs = matrix @ rhs if hydro == "paper" else solve_small(matrix, rhs)
+    drag = jnp.sum(k_rhs[:, 0])
+    ux = -jnp.sum(k_rhs[:, 1]) / drag
+    axial = -(ux * k_rhs[:, 0] + k_rhs[:, 1])
+    v = ux + v_shape
+    zero = jnp.zeros_like(axial)
+    forces = jnp.stack([axial, zero], axis=1)
+    _, pullback = jax.vjp(robot.body_positions, q)
+    (j_t_f,) = pullback(forces)
+    return Instant(
+        body_velocity=jnp.stack([ux, zero[0], zero[0]]),
+        velocities=jnp.stack([v, zero], axis=1),
+        forces=forces,
+        multipliers=-j_t_f,
+        power=-(axial @ v),
+        drag=drag,
     )
 
 
