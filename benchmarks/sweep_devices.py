@@ -12,13 +12,14 @@ run is the whole sweep (:func:`vswim.sweep.run_sweep`, figures off) and its rate
 per second of its chunk phase (``run.seconds`` of sweep.json: chunks evaluated under
 ``jit(vmap)``, sharded over the devices, and written; compilation excluded).
 
-Two XLA settings are measured: ``default`` (XLA's own threading: one device may already spread
-a large fused loop over several cores) and ``one-thread-per-device``
-(``--xla_cpu_multi_thread_eigen=false``, which also stops XLA splitting a fused loop across
-threads, so that n devices are the only source of parallelism). Printed: the median points/s
+Two XLA settings are measured: ``default`` (XLA's own threading, under which one device may
+already spread a large fused loop over several cores) and ``one-thread-per-device``
+(``--xla_cpu_multi_thread_eigen=false``, which switches off XLA:CPU's intra-op thread pool, so
+that the devices are meant to be the only source of parallelism). Printed: the median points/s
 per device count and variant, the ratio of the medians, the median and quartiles of the paired
-ratios, the load average before and after, and the cores; written to
-benchmarks/sweep_devices.json (or --json).
+ratios, the cores each process actually used (its CPU time over the wall time of a run: on a
+shared machine, what the other users left it), the load average before and after, and the
+cores; written to benchmarks/sweep_devices.json (or --json).
 """
 
 from __future__ import annotations
@@ -59,8 +60,11 @@ def _worker(side: int, chunk: int) -> None:
         def once() -> dict:
             nonlocal runs
             runs += 1
+            wall, cpu = time.perf_counter(), time.process_time()
             run = sweep.run_sweep(spec, Path(tmp) / str(runs), figures=False).description["run"]
-            return {"rate": run["points"] / run["seconds"], "compile": run["compile_seconds"]}
+            cores = (time.process_time() - cpu) / (time.perf_counter() - wall)
+            return {"rate": run["points"] / run["seconds"], "compile": run["compile_seconds"],
+                    "cores": cores}  # fmt: skip
 
         warm = once()  # compilation, caches
         print(json.dumps({"devices": len(jax.local_devices()), "points": spec.total,
@@ -92,11 +96,13 @@ class _Worker:
             raise RuntimeError(f"worker ({self.name}) failed (exit {self.proc.wait()})")
         return json.loads(line)
 
-    def run(self) -> float:
+    def run(self) -> tuple[float, float]:
+        """One sweep: its points/s and the cores it used (process CPU time / wall time)."""
         assert self.proc.stdin is not None
         self.proc.stdin.write("run\n")
         self.proc.stdin.flush()
-        return float(self._read()["rate"])
+        report = self._read()
+        return float(report["rate"]), float(report["cores"])
 
     def close(self) -> None:
         assert self.proc.stdin is not None
@@ -131,10 +137,13 @@ def main() -> None:
     for variant in args.variants:
         workers = {d: _Worker(d, variant, args) for d in (1, 2)}
         rates: dict[int, list[float]] = {1: [], 2: []}
+        cores: dict[int, list[float]] = {1: [], 2: []}
         for k in range(args.pairs):
             order = (1, 2) if k % 2 == 0 else (2, 1)  # neither always runs first
             for d in order:
-                rates[d].append(workers[d].run())
+                rate, used = workers[d].run()
+                rates[d].append(rate)
+                cores[d].append(used)
         for w in workers.values():
             w.close()
         points = workers[1].ready["points"]
@@ -144,6 +153,7 @@ def main() -> None:
             "points_per_second": {"1": one, "2": two},
             "ratio_of_medians": two / one,
             "paired_ratio_quartiles": _quartiles(ratios),
+            "cores_used": {str(d): statistics.median(cores[d]) for d in (1, 2)},
             "compile_seconds": {str(d): workers[d].ready["compile_seconds"] for d in (1, 2)},
             "rates": {str(d): rates[d] for d in (1, 2)},
         }
@@ -155,9 +165,11 @@ def main() -> None:
     for variant, r in results.items():
         one, two = r["points_per_second"]["1"], r["points_per_second"]["2"]
         lo, mid, hi = r["paired_ratio_quartiles"]
+        used = r["cores_used"]
         print(f"  {variant:>22}: 1 device {one:10,.0f} points/s, 2 devices {two:10,.0f} "
               f"points/s (medians); ratio {two / one:.2f}; paired ratios: median {mid:.2f}, "
-              f"quartiles {lo:.2f} .. {hi:.2f}")  # fmt: skip
+              f"quartiles {lo:.2f} .. {hi:.2f}; cores used (CPU time / wall) "
+              f"{used['1']:.2f} and {used['2']:.2f}")  # fmt: skip
     payload = {
         "benchmark": "vswim sweep, 1 vs 2 forced CPU devices",
         "config": str(CONFIG.relative_to(HERE.parent)),
