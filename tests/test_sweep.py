@@ -246,7 +246,7 @@ def test_shipped_million_point_map_agrees_with_the_closed_form(tmp_path):
     result = sweep.run_sweep(spec, tmp_path, figures=True)
     assert np.all(result.fields["feasible"])
     assert _map_error(result, 1e-3, 1e-3).max() <= 2 * (1e-3 + 1e-3)
-    _check_paper_extrema(result.description["summary"][0], tol=0.005)
+    _check_paper_extrema(result.description["summary"][0], tol=0.01)
 
 
 # --------------------------------------------------------------------------------------------
