@@ -163,6 +163,15 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
     assert target.read_text() == "keep me"
 
 
+def test_starts_override_is_held_to_the_config_limit(tmp_path, capsys):
+    # configs/default.toml has 64 samples: 2^21 / 64 = 32768 starts at most
+    out = tmp_path / "out"
+    assert main(["run", str(DEFAULT), "--starts", "32769", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--starts 32769 times [model] samples = 64" in err
+    assert "at most 2097152" in err and not out.exists()
+
+
 def test_help_and_version(capsys):
     assert main(["--help"]) == 0
     text = capsys.readouterr().out

@@ -656,16 +656,17 @@ FOUND = {
     ),
     # FloatingPointError "please report this" (or now a misleading "not dissipative"): the
     # drag radii overflow or underflow
-    "rho huge": ("[robot]\nrho = 1e308\n", "[robot] rho = 1e+308: gives drag radii [0."),
+    "rho huge": ("[robot]\nrho = 1e308\n", "[robot] rho = 1e+308: gives drag radii R0 ="),
+    # (equal huge radii are fine: only their ratios matter)
     "radii huge": (
-        '[robot]\nkind = "linear"\nradii = [1e308, 1e308, 1e308]\n',
-        "[robot] radii = [1e+308, 1e+308, 1e+308]: gives drag radii [nan nan nan]",
+        '[robot]\nkind = "linear"\nradii = [1e308, 1e-10, 1.0]\n',
+        "[robot] radii = [1e+308, 1e-10, 1.0]: normalised to mean 1 give [3. 0. 0.]",
     ),
     # the paper's resistance is indefinite here: negative power, efficiency printed as 0
     # (named against [model] hydro, see test_model_breakdown_names_hydro)
     "negative power": (
         '[robot]\nPhi = 2.369\nrho = 0.28\ndelta = 0.44\n[model]\nhydro = "paper"\n',
-        "resistance is not positive definite",
+        "is not positive definite",
     ),
     # an empty key printed as "[robot] = 1"
     "empty key": ('[robot]\n"" = 1\n', '[robot] "" = 1: unknown key; valid keys: kind, Phi, rho'),

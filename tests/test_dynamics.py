@@ -23,6 +23,7 @@ from vswim.dynamics import (
     instantaneous_general,
     mirror_instantaneous,
 )
+from vswim.hydrodynamics import coupling_matrix
 
 SMALL = [  # (Phi, rho, theta): spread over the domain, away from the zeros of U
     (1.2, 0.3, np.pi / 2),
@@ -234,13 +235,7 @@ def test_v_robot_closed_form_equals_general_solve(hydro):
         return one(mirror_instantaneous), one(instantaneous_general)
 
     fast, full = both(robots, q, dq)
-    for (path, want), got in zip(
-        jax.tree_util.tree_leaves_with_path(full), jax.tree.leaves(fast), strict=True
-    ):
-        want = np.asarray(want)
-        np.testing.assert_allclose(
-            got, want, rtol=0, atol=1e-12 * (1 + np.abs(want).max()), err_msg=str(path)
-        )
+    _assert_same_solution(fast, full)
 
 
 @pytest.mark.parametrize("hydro", vswim.MODELS)
@@ -263,10 +258,19 @@ def test_linear_robot_axial_solve_equals_general_solve(hydro):
         return one(collinear_instantaneous), one(instantaneous_general)
 
     fast, full = both(robots, q, dq)
+    _assert_same_solution(fast, full)
+
+
+def _assert_same_solution(fast, full):
+    """Every field equal to rounding, except the definiteness margin, tested against the
+    eigenvalues above: the closed forms restrict the matrix to the robot's motions, the
+    general solve does not, and a different elimination has different pivots."""
     for (path, want), got in zip(
         jax.tree_util.tree_leaves_with_path(full), jax.tree.leaves(fast), strict=True
     ):
-        want = np.asarray(want)
+        want, got = np.asarray(want), np.asarray(got)
+        if "definiteness" in str(path):
+            continue
         np.testing.assert_allclose(
             got, want, rtol=0, atol=1e-12 * (1 + np.abs(want).max()), err_msg=str(path)
         )
@@ -509,6 +513,34 @@ def test_drag_is_the_rigid_translation_resistance():
     # resistances of a rigid rod: positive and below sum R = 3
     lin = vswim.simulate(vswim.LinearRobot(0.1), STROKE, eps=0.2, hydro="oseen", samples=16)
     assert np.all((np.asarray(lin.drag) > 0) & (np.asarray(lin.drag) < 3))
+
+
+# the symmetric motions of the V-robot (v_0 = (a, 0), v_1 = (b, c), v_2 = (b, -c)) and the
+# axial ones of the linear robot, as columns over the 6 sphere-velocity components
+V_SYMMETRIC = np.array([[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 1, 0], [0, 0, 0, 1, 0, -1]]).T
+AXIAL = np.eye(6)[:, 0::2]
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_definiteness_has_the_sign_of_the_restricted_model_matrix_smallest_eigenvalue(hydro):
+    # over random shapes, many with spheres close enough to break the paper and oseen models
+    rng = np.random.default_rng(13)
+    cases = []
+    for _ in range(40):
+        robot = vswim.VRobot(rng.uniform(0.05, 3.0), rng.uniform(0.1, 3.0), rng.uniform(0.01, 0.5))
+        cases.append((robot, [rng.uniform(0.5, 1.5), rng.uniform(0.05, 3.0)], V_SYMMETRIC))
+        cases.append((vswim.LinearRobot(rng.uniform(0.05, 0.9), rng.uniform(0.3, 3.0, 3)),
+                      rng.uniform(0.2, 1.5, 2), AXIAL))  # fmt: skip
+    signs = []
+    for robot, q, basis in cases:
+        q = jnp.asarray(q)
+        matrix = coupling_matrix(hydro, robot.body_positions(q), robot.drag_radii(), robot.delta)
+        want = np.linalg.eigvalsh(basis.T @ np.asarray(matrix) @ basis).min() > 0
+        got = float(vswim.instantaneous(robot, q, jnp.ones(2), hydro).definiteness) > 0
+        assert got == want, (robot, q)
+        signs.append(want)
+    if hydro == "paper":
+        assert 0 < sum(signs) < len(signs)  # both signs were exercised
 
 
 def test_non_dissipative_model_is_refused():

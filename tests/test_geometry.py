@@ -99,3 +99,14 @@ def test_x64_off_is_a_clear_error():
         out.stdout + out.stderr
     )
     assert "PrecisionError: vswim.analytic.U needs float64" in out.stdout, out.stdout + out.stderr
+
+
+def test_radii_that_float64_cannot_hold_are_refused():
+    with pytest.raises(ValueError, match=r"rho gives drag radii .* float64 cannot hold"):
+        vswim.VRobot(1.0, 1e308, 0.01)  # 1 + 2 rho overflows: R0 = 0
+    with pytest.raises(ValueError, match=r"rho gives drag radii .* float64 cannot hold"):
+        vswim.VRobot(1.0, 1e-320, 0.01)  # R1 = rho R0 underflows
+    with pytest.raises(ValueError, match="underflows to 0"):
+        vswim.LinearRobot(0.01, (1e308, 1e-10, 1.0))
+    # huge but equal radii are fine: only their ratios matter
+    np.testing.assert_array_equal(vswim.LinearRobot(0.01, (1e308,) * 3).radii, [1.0, 1.0, 1.0])

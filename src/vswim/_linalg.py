@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import jax
 
-__all__ = ["solve_small"]
+__all__ = ["smallest_pivot", "solve_small"]
 
 
 def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
@@ -33,3 +33,19 @@ def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
             s = s - rows[i][k] * x[k]
         x[i] = s / rows[i][i]
     return jax.numpy.stack(x)
+
+
+def smallest_pivot(m: jax.Array) -> jax.Array:
+    """The smallest pivot of the unpivoted elimination of a symmetric ``m`` (``(n, n)``).
+
+    By Sylvester's criterion all pivots (ratios of successive leading minors) are positive
+    exactly when ``m`` is positive definite, so the sign of the result decides definiteness.
+    """
+    n = m.shape[-1]
+    rows = [m[i] for i in range(n)]
+    pivots = []
+    for j in range(n):
+        pivots.append(rows[j][j])
+        for i in range(j + 1, n):
+            rows[i] = rows[i] - (rows[i][j] / rows[j][j]) * rows[j]
+    return jax.numpy.min(jax.numpy.stack(pivots))

@@ -49,6 +49,7 @@ from tqdm import tqdm  # noqa: E402
 import vswim  # noqa: E402
 from vswim import analytic, checkpoint, objectives  # noqa: E402
 from vswim.config import (  # noqa: E402
+    MAX_START_SAMPLES,
     Config,
     ConfigError,
     build_optimiser,
@@ -704,6 +705,13 @@ def _with_overrides(cfg: Config, args: argparse.Namespace) -> Config:
     changes = {k: getattr(args, k) for k in ("steps", "starts") if getattr(args, k) is not None}
     if not changes:
         return cfg
+    starts = changes.get("starts", cfg.optimiser.starts)
+    if starts * cfg.model.samples > MAX_START_SAMPLES:
+        raise _UsageError(
+            f"--starts {starts} times [model] samples = {cfg.model.samples} is "
+            f"{starts * cfg.model.samples}; it must be at most {MAX_START_SAMPLES} (every start "
+            "is optimised at once, each sample held in memory)"
+        )
     return dataclasses.replace(cfg, optimiser=dataclasses.replace(cfg.optimiser, **changes))
 
 

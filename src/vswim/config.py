@@ -423,14 +423,8 @@ class RobotConfig:
                 t.forbid(key, 'applies only to kind = "v"; the linear robot takes radii')
             radii = t.get_floats("radii") if "radii" in t.data else (1.0, 1.0, 1.0)
             cfg = cls(kind, None, None, delta, radii)
-        robot = t.library(lambda: _robot_from(cfg), cls.KEYS)
-        drag = np.asarray(robot.drag_radii())
-        if not np.all(np.isfinite(drag) & (drag > 0)):
-            raise t.error(
-                "rho" if kind == "v" else "radii",
-                f"gives drag radii {np.array2string(drag, precision=3)} (normalised to sum 3) "
-                "that float64 cannot hold: use values closer to order one",
-            )
+        # the constructor refuses drag radii that float64 cannot hold, naming rho or radii
+        t.library(lambda: _robot_from(cfg), cls.KEYS)
         return cfg
 
     def to_dict(self) -> dict[str, Any]:

@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import as_float64, check_range, is_concrete, needs_x64, require_x64
-from vswim._linalg import solve_small
+from vswim._linalg import smallest_pivot, solve_small
 from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
 from vswim.hydrodynamics import (
     check_model,
@@ -75,6 +75,10 @@ class Instant(NamedTuple):
         power: ``-sum_nu F_nu . v_nu``, the rate of work of the arms on the fluid.
         drag: the force that drags the frozen shape rigidly along ``x`` at unit speed,
             ``e_x . T^T R T e_x``; positive for any dissipative model.
+        definiteness: the smallest pivot of the elimination of the model matrix restricted to
+            the motions the robot can make (:func:`vswim._linalg.smallest_pivot`; the V-robot's
+            mirror-symmetric motions, the linear robot's axial ones, any motion otherwise):
+            positive exactly when the model dissipates power for every such motion.
     """
 
     body_velocity: jax.Array
@@ -83,6 +87,7 @@ class Instant(NamedTuple):
     multipliers: jax.Array
     power: jax.Array
     drag: jax.Array
+    definiteness: jax.Array
 
 
 class SwimResult(NamedTuple):
@@ -100,7 +105,8 @@ class SwimResult(NamedTuple):
     ``(0, 0)`` with heading 0, ``(N, n, 2)``; ``heading`` ``alpha``, ``(N,)``; ``clearance``,
     the smallest gap ``|x_nu - x_mu| - a_nu - a_mu`` between sphere surfaces, ``(N,)``;
     ``arm_lengths``, ``(N, number of arms)``; ``drag``, the force that drags the frozen shape
-    rigidly along ``x`` at unit speed, ``(N,)`` (positive for a dissipative model).
+    rigidly along ``x`` at unit speed, ``(N,)``; ``definiteness``, ``(N,)``, positive where the
+    model dissipates for every motion of the shape (see :class:`Instant`).
 
     Over the whole period: ``displacement`` of the body origin, ``(2,)``, and ``rotation``.
     """
@@ -120,6 +126,7 @@ class SwimResult(NamedTuple):
     clearance: jax.Array
     arm_lengths: jax.Array
     drag: jax.Array
+    definiteness: jax.Array
     displacement: jax.Array
     rotation: jax.Array
 
@@ -174,6 +181,7 @@ def instantaneous_general(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: 
         multipliers=-j_t_f,
         power=-(forces @ v),
         drag=balance[0, 0],
+        definiteness=smallest_pivot(matrix),
     )
 
 
@@ -215,6 +223,7 @@ def collinear_instantaneous(
         multipliers=-j_t_f,
         power=-(axial @ v),
         drag=drag,
+        definiteness=smallest_pivot(matrix),
     )
 
 
@@ -286,6 +295,8 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
         multipliers=jnp.stack([tension, moment]),
         power=-(fa * ux + 2.0 * (fb * (ux + u) + fc * w)),
         drag=k_h[0] + k_h[1],
+        # the arrowhead's pivots, eliminated in the order (b, c, a)
+        definiteness=jnp.minimum(jnp.minimum(g_bb, g_cc), g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc),
     )
 
 
@@ -377,6 +388,7 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, s
         clearance=jax.vmap(lambda x: _clearance(robot, x))(b),
         arm_lengths=jax.vmap(robot.arm_lengths)(shape.q),
         drag=inst.drag,
+        definiteness=inst.definiteness,
         displacement=displacement,
         rotation=rotation,
     )
@@ -408,7 +420,11 @@ def simulate(
         stroke: the shape oscillation, a :class:`~vswim.FourierStroke` with ``K`` modes.
         eps: stroke amplitude ``eps >= 0`` (units of ``L`` for lengths, radians for angles).
         hydro: ``"paper"``, ``"oseen"`` or ``"rpy"``.
-        samples: number ``N >= 2 K + 1`` of uniform phases per period.
+        samples: number ``N >= 2 K + 1`` of uniform phases per period. ``2 K + 1`` resolves
+            the stroke, not the drift: the integrand ``U_x(q, dq/dtau)`` is a nonlinear
+            function of the stroke with harmonics beyond ``K``, which alias onto the mean
+            (at ``K = 32``, ``N = 65`` the drift is off by ~0.2%). The period means converge
+            spectrally in ``N``; take ``N >= 8 K`` and check by doubling it.
 
     Raises:
         PrecisionError: JAX's x64 mode is off.
@@ -453,12 +469,11 @@ def simulate(
 
 
 def is_dissipative(result: SwimResult) -> jax.Array:
-    """Whether the model dissipates at every sample: a positive drag and a power that is not
-    negative beyond rounding. Where it fails, the model's resistance is not positive definite
-    (the paper's first-order resistance at large ``delta`` with spheres close, for instance)
-    and its drift is not physics: near such a geometry the drift grows without bound."""
-    power = result.instantaneous_power
-    return (jnp.min(result.drag) > 0) & (jnp.min(power) >= -1e-9 * jnp.max(jnp.abs(power)))
+    """Whether the model dissipates at every sample: its matrix, restricted to the motions the
+    robot can make, is positive definite (``result.definiteness > 0``). Where it is not (the
+    paper's first-order resistance at large ``delta`` with spheres close, for instance) the
+    drift is not physics: the drag of some motion vanishes and the drift has a pole nearby."""
+    return jnp.min(result.definiteness) > 0
 
 
 def _check_feasible(robot: Robot, result: SwimResult, hydro: str) -> None:
@@ -480,16 +495,15 @@ def _check_feasible(robot: Robot, result: SwimResult, hydro: str) -> None:
             f"tau = {float(result.tau[j]):.4g}; sphere centres must stay farther apart than the "
             "sum of their radii a = (2 delta / 3) R: reduce eps or delta, or open the angle Phi"
         )
-    if not bool(is_dissipative(result)):
-        drag, power = np.asarray(result.drag), np.asarray(result.instantaneous_power)
-        j = int(np.argmin(drag)) if np.min(drag) <= 0 else int(np.argmin(power))
-        raise ModelBreakdownError(
-            f"the {hydro!r} model is not dissipative for this robot and stroke (drag "
-            f"{drag[j]:.4g}, power {power[j]:.4g} at tau = {float(result.tau[j]):.4g}): its "
-            f"resistance is not positive definite at delta = {float(robot.delta):.4g} with "
-            "spheres this close, so its drift is meaningless; use hydro = 'rpy', a smaller "
-            "delta or a wider V"
-        )
     for name in ("drift", "power", "efficiency"):
         if not np.isfinite(float(getattr(result, name))):
             raise FloatingPointError(f"simulate produced a non-finite {name}; please report this")
+    if not bool(is_dissipative(result)):
+        margin = np.asarray(result.definiteness)
+        j = int(np.argmin(margin))
+        raise ModelBreakdownError(
+            f"the {hydro!r} model is not dissipative for this robot and stroke at tau = "
+            f"{float(result.tau[j]):.4g} (its matrix is not positive definite: smallest pivot "
+            f"{margin[j]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
+            "its drift is meaningless; use hydro = 'rpy', a smaller delta or a wider V"
+        )

@@ -17,8 +17,9 @@ from typing import ClassVar, Protocol
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from vswim._checks import as_float64, check_range, require_x64
+from vswim._checks import as_float64, check_range, is_concrete, require_x64
 from vswim._pytree import pytree_dataclass
 
 __all__ = ["LinearRobot", "Robot", "VRobot", "physical_radii"]
@@ -82,6 +83,13 @@ class VRobot:
         check_range("Phi", self.Phi, low=0.0, high=jnp.pi)
         check_range("rho", self.rho, low=0.0)
         check_range("delta", self.delta, low=0.0)
+        if is_concrete(self.rho) and not np.all(np.asarray(self.drag_radii()) > 0):
+            r0, r1 = (float(x) for x in np.asarray(self.drag_radii())[:2])
+            raise ValueError(
+                f"rho gives drag radii R0 = 3 / (1 + 2 rho) = {r0:.3g}, R1 = rho R0 = {r1:.3g} "
+                "that float64 cannot hold (both must be positive and finite): keep rho between "
+                "about 1e-300 and 1e300"
+            )
 
     def drag_radii(self) -> jax.Array:
         """``(R0, R1, R1)`` with ``R0 = 3/(1 + 2 rho)``, ``R1 = 3 rho/(1 + 2 rho)``."""
@@ -132,7 +140,17 @@ class LinearRobot:
             raise ValueError(f"radii must have shape (3,), got shape {radii.shape}")
         check_range("delta", self.delta, low=0.0)
         check_range("radii", radii, low=0.0)
+        # scale to max 1 first, so that the sum cannot overflow (in two steps: XLA flushes
+        # the subnormal 1 / max to zero for max > 4.5e307)
+        root = jnp.sqrt(jnp.max(radii))
+        radii = radii / root / root
         object.__setattr__(self, "radii", 3.0 * radii / jnp.sum(radii))
+        if is_concrete(radii) and not np.all(np.asarray(self.radii) > 0):
+            raise ValueError(
+                "radii normalised to mean 1 give "
+                f"{np.array2string(np.asarray(self.radii), precision=3)}: one underflows to 0 "
+                "in float64, so their ratios must stay below about 1e300"
+            )
 
     def drag_radii(self) -> jax.Array:
         """The radii normalised to mean 1."""
