@@ -3,7 +3,7 @@
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._linalg import solve_small
+from vswim._linalg import smallest_pivot, solve_small
 
 
 def test_solve_small_matches_lapack_on_a_dominant_6x6():
@@ -23,3 +23,16 @@ def test_solve_small_needs_no_positive_definiteness():
     np.testing.assert_allclose(
         solve_small(jnp.asarray(m), jnp.asarray(b)), np.linalg.inv(m), atol=1e-14
     )
+
+
+def test_smallest_pivot_is_positive_exactly_for_positive_definite_matrices():
+    rng = np.random.default_rng(3)
+    seen = set()
+    for n in (3, 6):
+        for _ in range(50):
+            a = rng.normal(size=(n, n))
+            m = a @ a.T + rng.uniform(-2.0, 2.0) * np.eye(n)  # definite or not
+            want = np.linalg.eigvalsh(m).min() > 0
+            assert (float(smallest_pivot(jnp.asarray(m))) > 0) == want
+            seen.add(want)
+    assert seen == {True, False}
