@@ -3,7 +3,7 @@
     python benchmarks/sweep_devices.py [--side N] [--chunk C] [--pairs K] [--json PATH] [--quick]
 
 The sweep is configs/sweeps/paper_map.toml (the paper model at eps = delta = 1e-3, 16 samples
-per period) on an N x N grid (default 512 x 512 = 262144 points in chunks of 16384). XLA reads
+per period) on an N x N grid (default 512 x 512 = 262144 points in chunks of 8192). XLA reads
 ``--xla_force_host_platform_device_count`` once, at start-up, so each device count runs in its
 own subprocess. Both subprocesses are started, compile and run the sweep once to warm up, then
 take turns, one run each, ``--pairs`` times (the one waiting is idle), so that load from other
@@ -12,14 +12,16 @@ run is the whole sweep (:func:`vswim.sweep.run_sweep`, figures off) and its rate
 per second of its chunk phase (``run.seconds`` of sweep.json: chunks evaluated under
 ``jit(vmap)``, sharded over the devices, and written; compilation excluded).
 
-Two XLA settings are measured: ``default`` (XLA's own threading, under which one device may
-already spread a large fused loop over several cores) and ``one-thread-per-device``
-(``--xla_cpu_multi_thread_eigen=false``, which switches off XLA:CPU's intra-op thread pool, so
-that the devices are meant to be the only source of parallelism). Printed: the median points/s
-per device count and variant, the ratio of the medians, the median and quartiles of the paired
-ratios, the cores each process actually used (its CPU time over the wall time of a run: on a
-shared machine, what the other users left it), the load average before and after, and the
-cores; written to benchmarks/sweep_devices.json (or --json).
+Two comparisons are made. ``same chunk``: both with chunks of ``--chunk`` points, each of the
+2 devices taking half of every chunk (what ``XLA_FLAGS=...=2 vswim sweep`` does with the same
+config). ``same shard``: the 1-device run with chunks of half that size, so that every device
+works on shards of the same size in both runs (a shard that fits the CPU caches is faster by
+itself: on the 2-core machine 8192-point chunks ran about 1.4 times faster than 32768-point
+ones on one device). Printed: the median points/s per device count, the ratio of the medians,
+the median and quartiles of the paired ratios, the cores each process actually used (its CPU
+time over the wall time of a run; XLA:CPU already runs one device's program on several
+threads, and on a shared machine this is also what the other users left), the load average
+before and after, and the cores; written to benchmarks/sweep_devices.json (or --json).
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parent / "configs" / "sweeps" / "paper_map.toml"
-VARIANTS = {"default": "", "one-thread-per-device": "--xla_cpu_multi_thread_eigen=false"}
+#: comparison -> divisor of --chunk for the 1-device run (the 2-device run takes --chunk)
+VARIANTS = {"same chunk": 1, "same shard": 2}
 
 
 def _worker(side: int, chunk: int) -> None:
@@ -75,14 +78,16 @@ def _worker(side: int, chunk: int) -> None:
 
 
 class _Worker:
-    """A warm subprocess with ``devices`` forced CPU devices under an XLA variant."""
+    """A warm subprocess with ``devices`` forced CPU devices, for one comparison."""
 
     def __init__(self, devices: int, variant: str, args: argparse.Namespace) -> None:
-        flags = f"--xla_force_host_platform_device_count={devices} {VARIANTS[variant]}"
-        env = dict(os.environ, XLA_FLAGS=flags.strip(), JAX_PLATFORMS="cpu")
+        flags = f"--xla_force_host_platform_device_count={devices}"
+        env = dict(os.environ, XLA_FLAGS=flags, JAX_PLATFORMS="cpu")
+        chunk = args.chunk // VARIANTS[variant] if devices == 1 else args.chunk
         command = [sys.executable, __file__, "--worker", "--side", str(args.side),
-                   "--chunk", str(args.chunk)]  # fmt: skip
+                   "--chunk", str(chunk)]  # fmt: skip
         self.name = f"{devices} device(s), {variant}"
+        self.chunk = chunk
         self.proc = subprocess.Popen(command, env=env, text=True, stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE)  # fmt: skip
         self.ready = self._read()
@@ -118,9 +123,11 @@ def _quartiles(values: list[float]) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--side", type=int, default=512, help="grid points per axis")
-    parser.add_argument("--chunk", type=int, default=16384, help="points per chunk")
+    parser.add_argument("--chunk", type=int, default=8192, help="points per chunk")
     parser.add_argument("--pairs", type=int, default=15, help="1-device/2-device run pairs")
-    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=list(VARIANTS))
+    parser.add_argument(
+        "--compare", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), dest="variants"
+    )
     parser.add_argument("--json", type=Path, default=HERE / "sweep_devices.json")
     parser.add_argument("--quick", action="store_true", help="128 x 128 points, 3 pairs")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
@@ -153,20 +160,23 @@ def main() -> None:
             "points_per_second": {"1": one, "2": two},
             "ratio_of_medians": two / one,
             "paired_ratio_quartiles": _quartiles(ratios),
+            "chunk": {str(d): workers[d].chunk for d in (1, 2)},
             "cores_used": {str(d): statistics.median(cores[d]) for d in (1, 2)},
             "compile_seconds": {str(d): workers[d].ready["compile_seconds"] for d in (1, 2)},
             "rates": {str(d): rates[d] for d in (1, 2)},
         }
     load_after = os.getloadavg()
-    print(f"vswim sweep throughput, {points} points of configs/sweeps/paper_map.toml "
-          f"(chunks of {args.chunk}), {args.pairs} pairs of runs per variant")  # fmt: skip
+    print(f"vswim sweep throughput, {points} points of configs/sweeps/paper_map.toml, "
+          f"{args.pairs} pairs of runs per comparison")  # fmt: skip
     print(f"cores: {os.cpu_count()}; load average (1 min) before {load_before[0]:.2f}, after "
           f"{load_after[0]:.2f}")  # fmt: skip
     for variant, r in results.items():
         one, two = r["points_per_second"]["1"], r["points_per_second"]["2"]
         lo, mid, hi = r["paired_ratio_quartiles"]
         used = r["cores_used"]
-        print(f"  {variant:>22}: 1 device {one:10,.0f} points/s, 2 devices {two:10,.0f} "
+        chunks = r["chunk"]
+        print(f"  {variant} (chunks {chunks['1']} and {chunks['2']}): 1 device {one:,.0f} "
+              f"points/s, 2 devices {two:,.0f} "
               f"points/s (medians); ratio {two / one:.2f}; paired ratios: median {mid:.2f}, "
               f"quartiles {lo:.2f} .. {hi:.2f}; cores used (CPU time / wall) "
               f"{used['1']:.2f} and {used['2']:.2f}")  # fmt: skip

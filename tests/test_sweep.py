@@ -428,7 +428,7 @@ def test_device_benchmark_quick_run_writes_its_json(tmp_path):
     subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sweep_devices.py"), "--quick",
                     "--json", str(path)], check=True, capture_output=True)  # fmt: skip
     report = json.loads(path.read_text())
-    for variant in ("default", "one-thread-per-device"):
+    for variant in ("same chunk", "same shard"):
         rates = report["variants"][variant]["points_per_second"]
         assert rates["1"] > 0 and rates["2"] > 0
 

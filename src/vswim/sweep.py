@@ -13,7 +13,7 @@ A sweep config is a ``vswim`` config (its sections ``[robot]``, ``[stroke]``, ``
     ``kind``: ``"grid"`` (default: the product of the axes) or ``"random"`` (``points``
     points, each coordinate drawn independently, uniform or log-uniform between the axis's
     bounds). ``points``, ``seed`` (random only; default seed 0). ``chunk``: points per chunk
-    (default 16384 for evaluate, 256 for optimise); what is held in memory is proportional to
+    (default 8192 for evaluate, 256 for optimise); what is held in memory is proportional to
     it, whatever the size of the sweep.
 ``[sweep.axes]``
     ``Phi``, ``rho`` (V-robot), ``theta`` (the phase lag of the harmonic stroke
@@ -137,7 +137,7 @@ AXES: tuple[str, ...] = ("Phi", "rho", "theta", "eps", "delta")
 MODES: tuple[str, ...] = ("evaluate", "optimise")
 KINDS: tuple[str, ...] = ("grid", "random")
 SCALES: tuple[str, ...] = ("linear", "log")
-DEFAULT_CHUNK: dict[str, int] = {"evaluate": 16384, "optimise": 256}
+DEFAULT_CHUNK: dict[str, int] = {"evaluate": 8192, "optimise": 256}
 
 #: Written into every chunk file and sweep.json; bump when the chunk layout changes.
 FORMAT = 1
@@ -1676,7 +1676,7 @@ Memory stays bounded by the chunk size, whatever the number of points.
 CONFIG is a vswim config (the base point: [robot], [stroke], [model], [objective],
 [optimiser], [output]) with a [sweep] table:
   [sweep]  mode = "evaluate" | "optimise"; kind = "grid" | "random"; points, seed (random);
-           chunk (default 16384 evaluate, 256 optimise)
+           chunk (default 8192 evaluate, 256 optimise)
   [sweep.axes]  Phi, rho, theta, eps, delta = [values...] or {low, high, num, scale =
            "linear" | "log"} (random: {low, high, scale}); model = ["paper", "oseen", "rpy"]
 `python -m pydoc vswim.sweep` has the details; configs/sweep_*.toml are examples.
