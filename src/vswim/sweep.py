@@ -66,7 +66,9 @@ optimise
     ``stroke = "phase"`` at a given geometry also ``value_asymptotic`` and
     ``theta_asymptotic``, the small-amplitude optimum (drift: ``theta = pi/2``,
     ``V = eps^2 delta U``; efficiency: :func:`vswim.analytic.best_phase_efficiency`).
-``feasible`` (bool) marks points whose spheres stay apart and arms positive.
+``feasible`` (bool) marks points whose spheres stay apart and arms positive (and, when
+evaluating, where the model dissipates, :func:`vswim.dynamics.is_dissipative`, and the results
+are finite); the summary and the figures leave the others out.
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ from vswim.config import (
     build_stroke,
     parse_config,
 )
-from vswim.dynamics import StrokeInfeasibleError, simulate
+from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, is_dissipative, simulate
 from vswim.geometry import LinearRobot, VRobot
 from vswim.hydrodynamics import MODELS
 from vswim.optimise import Optimiser
@@ -473,7 +475,7 @@ def _check_end(spec: SweepSpec, model: str, axis: Axis, value: float, t: _Table)
     try:
         robot, stroke, eps = _point(base, _base_coefficients(base), x)
         simulate(robot, stroke, eps=eps, hydro=model, samples=base.model.samples)
-    except StrokeInfeasibleError:
+    except (StrokeInfeasibleError, ModelBreakdownError):
         pass  # recorded per point (feasible = false), not refused
     except (TypeError, ValueError, FloatingPointError) as err:
         raise t.error(axis.name, f"at {axis.name} = {value!r}: {_one_line(str(err))}") from err
@@ -574,7 +576,11 @@ def _evaluate_point(base: Config, hydro: str) -> Callable[[dict], dict]:
             "clearance": clearance,
             "min_arm": min_arm,
             "drift_asymptotic": _asymptotic_drift(robot, stroke, eps, hydro),
-            "feasible": (clearance > 0) & (min_arm > 0),
+            "feasible": (clearance > 0)
+            & (min_arm > 0)
+            & is_dissipative(res)
+            & jnp.isfinite(res.drift)
+            & jnp.isfinite(res.power),
         }
 
     return point
@@ -1170,7 +1176,7 @@ _FIELD_DOC = {
     "clearance": "smallest gap between sphere surfaces over the period, L",
     "min_arm": "shortest arm over the period, L",
     "drift_asymptotic": "leading-order drift (analytic), L omega",
-    "feasible": "spheres apart and arms positive at every sample (bool)",
+    "feasible": "spheres apart, arms positive (evaluate: model dissipative, finite) (bool)",
     "value": "optimised objective (V or E), unscaled",
     "scaled_value": "V / (eps^2 delta) or E / (eps^2 delta^2)",
     "grad_norm": "gradient norm of the scaled loss at the best start",
