@@ -1,6 +1,7 @@
 """Throughput of ``vswim sweep`` on one forced CPU device against two, measured in one run.
 
     python benchmarks/sweep_devices.py [--side N] [--chunk C] [--pairs K] [--json PATH] [--quick]
+                                       [--pin]
 
 The sweep is configs/sweeps/paper_map.toml (the paper model at eps = delta = 1e-3, 16 samples
 per period) on an N x N grid (default 512 x 512 = 262144 points in chunks of 8192). XLA reads
@@ -11,6 +12,12 @@ users of the machine hits both alike and every 2-device run has a 1-device run n
 run is the whole sweep (:func:`vswim.sweep.run_sweep`, figures off) and its rate is the points
 per second of its chunk phase (``run.seconds`` of sweep.json: chunks evaluated under
 ``jit(vmap)``, sharded over the devices, and written; compilation excluded).
+
+XLA:CPU runs one device's program on all the cores the process may use, so on this 2-core
+machine one device already takes both cores and a second device has little left to add.
+``--pin`` restricts each worker to as many cores as it has devices (CPU affinity, from which
+JAX sizes its thread pool): one core per device, as on a machine with more cores than
+devices, which measures how the sharded sweep scales with the devices themselves.
 
 Two comparisons are made. ``same chunk``: both with chunks of ``--chunk`` points, each of the
 2 devices taking half of every chunk (what ``XLA_FLAGS=...=2 vswim sweep`` does with the same
@@ -88,8 +95,13 @@ class _Worker:
                    "--chunk", str(chunk)]  # fmt: skip
         self.name = f"{devices} device(s), {variant}"
         self.chunk = chunk
+        # --pin: as many cores as devices (JAX sizes its thread pool from the affinity), so
+        # that each device runs on one core, as on a machine with one core per device
+        cores = set(range(devices)) if args.pin else None
         self.proc = subprocess.Popen(command, env=env, text=True, stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE)  # fmt: skip
+                                     stdout=subprocess.PIPE,
+                                     preexec_fn=(lambda: os.sched_setaffinity(0, cores))
+                                     if cores else None)  # fmt: skip
         self.ready = self._read()
         if self.ready["devices"] != devices:
             raise RuntimeError(f"{self.name}: the worker saw {self.ready['devices']} devices")
@@ -130,6 +142,11 @@ def main() -> None:
     )
     parser.add_argument("--json", type=Path, default=HERE / "sweep_devices.json")
     parser.add_argument("--quick", action="store_true", help="128 x 128 points, 3 pairs")
+    parser.add_argument(
+        "--pin",
+        action="store_true",
+        help="pin the 1-device worker to one core and the 2-device one to two (one core each)",
+    )
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -169,7 +186,7 @@ def main() -> None:
     print(f"vswim sweep throughput, {points} points of configs/sweeps/paper_map.toml, "
           f"{args.pairs} pairs of runs per comparison")  # fmt: skip
     print(f"cores: {os.cpu_count()}; load average (1 min) before {load_before[0]:.2f}, after "
-          f"{load_after[0]:.2f}")  # fmt: skip
+          f"{load_after[0]:.2f}; pinned one core per device: {args.pin}")  # fmt: skip
     for variant, r in results.items():
         one, two = r["points_per_second"]["1"], r["points_per_second"]["2"]
         lo, mid, hi = r["paired_ratio_quartiles"]
@@ -186,6 +203,7 @@ def main() -> None:
         "points": points,
         "chunk": args.chunk,
         "pairs": args.pairs,
+        "pinned_one_core_per_device": args.pin,
         "machine": {
             "cores": os.cpu_count(),
             "processor": platform.processor() or None,
