@@ -5,6 +5,7 @@ paper's reductions and published values), from Golestanian & Ajdari, from symmet
 finite differences; never from the simulator itself.
 """
 
+import functools
 import os
 import subprocess
 import sys
@@ -223,19 +224,7 @@ def test_v_robot_closed_form_equals_general_solve(hydro):
     q = jnp.stack([rng.uniform(0.6, 1.4, n), rng.uniform(0.3, 2.8, n)], axis=1)
     dq = jnp.asarray(rng.normal(size=(n, 2)))
 
-    @jax.jit
-    def both(robots, q, dq):
-        def one(solve):
-            inst = jax.vmap(lambda r, a, b: solve(r, a, b, hydro))(robots, q, dq)
-            grads = jax.vmap(jax.grad(_drift_plus_power, (0, 1, 2)), (0, 0, 0, None, None))(
-                robots, q, dq, solve, hydro
-            )
-            return inst, grads
-
-        return one(mirror_instantaneous), one(instantaneous_general)
-
-    fast, full = both(robots, q, dq)
-    _assert_same_solution(fast, full)
+    _assert_same_solution(*_solutions(robots, q, dq, hydro, mirror_instantaneous))
 
 
 @pytest.mark.parametrize("hydro", vswim.MODELS)
@@ -246,19 +235,21 @@ def test_linear_robot_axial_solve_equals_general_solve(hydro):
     q = jnp.asarray(rng.uniform(0.6, 1.4, (n, 2)))
     dq = jnp.asarray(rng.normal(size=(n, 2)))
 
-    @jax.jit
-    def both(robots, q, dq):
-        def one(solve):
-            inst = jax.vmap(lambda r, a, b: solve(r, a, b, hydro))(robots, q, dq)
-            grads = jax.vmap(jax.grad(_drift_plus_power, (0, 1, 2)), (0, 0, 0, None, None))(
-                robots, q, dq, solve, hydro
-            )
-            return inst, grads
+    _assert_same_solution(*_solutions(robots, q, dq, hydro, collinear_instantaneous))
 
-        return one(collinear_instantaneous), one(instantaneous_general)
 
-    fast, full = both(robots, q, dq)
-    _assert_same_solution(fast, full)
+@functools.partial(jax.jit, static_argnums=(3, 4))
+def _solutions(robots, q, dq, hydro, fast_solve):
+    """Instants and their gradients by ``fast_solve`` and by the general solve, vmapped."""
+
+    def one(solve):
+        inst = jax.vmap(lambda r, a, b: solve(r, a, b, hydro))(robots, q, dq)
+        grads = jax.vmap(jax.grad(_drift_plus_power, (0, 1, 2)), (0, 0, 0, None, None))(
+            robots, q, dq, solve, hydro
+        )
+        return inst, grads
+
+    return one(fast_solve), one(instantaneous_general)
 
 
 def _assert_same_solution(fast, full):

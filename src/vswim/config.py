@@ -129,6 +129,7 @@ __all__ = [
     "build_stroke",
     "load_config",
     "parse_config",
+    "read_toml",
 ]
 
 T = TypeVar("T")
@@ -1231,13 +1232,9 @@ def parse_config(data: Mapping[str, Any], source: str = "<config>") -> Config:
     return _validate(cfg, tables)
 
 
-def load_config(path: str | Path) -> Config:
-    """Read, parse and validate the TOML config file at ``path``.
-
-    Raises:
-        ConfigError: the file is missing or unreadable, is not UTF-8 text, is not valid TOML,
-            or fails any check of :func:`parse_config`.
-    """
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The TOML table of the file at ``path``, every failure a one-line :class:`ConfigError`
+    (missing, unreadable, not UTF-8, not TOML) that starts with the path."""
     source = str(path)
     try:
         raw = Path(path).read_bytes()
@@ -1255,7 +1252,16 @@ def load_config(path: str | Path) -> Config:
             "config files must be UTF-8 TOML"
         ) from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{source}: invalid TOML: {_one_line(str(err))}") from None
-    return parse_config(data, source)
+
+
+def load_config(path: str | Path) -> Config:
+    """Read, parse and validate the TOML config file at ``path``.
+
+    Raises:
+        ConfigError: the file is missing or unreadable, is not UTF-8 text, is not valid TOML,
+            or fails any check of :func:`parse_config`.
+    """
+    return parse_config(read_toml(path), str(path))

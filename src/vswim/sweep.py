@@ -85,7 +85,6 @@ import os
 import secrets
 import sys
 import time
-import tomllib
 import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -109,6 +108,7 @@ from vswim.config import (
     build_problem,
     build_stroke,
     parse_config,
+    read_toml,
 )
 from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, is_dissipative, simulate
 from vswim.geometry import LinearRobot, VRobot
@@ -495,22 +495,7 @@ def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
     Raises:
         ConfigError: the file is missing, unreadable, not TOML, or fails a check.
     """
-    source = str(path)
-    try:
-        text = Path(path).read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such config file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{source}: is a directory, not a config file") from None
-    except OSError as err:
-        raise ConfigError(f"{source}: cannot read the config file: {err.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{source}: not UTF-8 text; config files must be UTF-8 TOML") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{source}: invalid TOML: {_one_line(str(err))}") from None
-    return parse_sweep(data, source)
+    return parse_sweep(read_toml(path), str(path))
 
 
 # --------------------------------------------------------------------------------------------
