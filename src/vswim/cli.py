@@ -76,6 +76,7 @@ from vswim.plots import (  # noqa: E402
     write_atomic,
     write_figures,
 )
+from vswim.sweep import positive_int  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 
@@ -257,17 +258,6 @@ def _version_text() -> str:
     return f"vswim {vswim.__version__} (jax {jax.__version__}, numpy {np.__version__})"
 
 
-def _positive_int(text: str) -> int:
-    """An argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
-
-
 def _non_negative_float(text: str) -> float:
     """An argparse type: a finite number >= 0."""
     try:
@@ -319,13 +309,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--steps",
         metavar="N",
-        type=_positive_int,
+        type=positive_int,
         help="the most optimiser steps per start (overrides [optimiser] steps)",
     )
     run.add_argument(
         "--starts",
         metavar="N",
-        type=_positive_int,
+        type=positive_int,
         help="number of starting points (overrides [optimiser] starts)",
     )
     run.add_argument(

@@ -1702,7 +1702,8 @@ examples:
 exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
 
 
-def _non_negative_int(text: str) -> int:
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
     try:
         value = int(text)
     except ValueError:
@@ -1712,8 +1713,9 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
-def _positive_int(text: str) -> int:
-    value = _non_negative_int(text)
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = non_negative_int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
     return value
@@ -1722,7 +1724,7 @@ def _positive_int(text: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``vswim sweep``."""
     parser.add_argument(
-        "config", metavar="CONFIG", help="sweep config file, e.g. configs/sweep_paper_map.toml"
+        "config", metavar="CONFIG", help="sweep config file, e.g. configs/sweeps/paper_map.toml"
     )
     parser.add_argument(
         "--out", metavar="DIR", help="output directory (overrides [output] dir of CONFIG)"
@@ -1738,9 +1740,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator service"
     )
-    group.add_argument("--num-processes", metavar="P", type=_positive_int, help="processes")
+    group.add_argument("--num-processes", metavar="P", type=positive_int, help="processes")
     group.add_argument(
-        "--process-id", metavar="I", type=_non_negative_int, help="this process, 0 .. P-1"
+        "--process-id", metavar="I", type=non_negative_int, help="this process, 0 .. P-1"
     )
     group.add_argument(
         "--distributed",
