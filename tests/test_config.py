@@ -402,6 +402,10 @@ BAD_RUN = {
         ["[expect] analytic_relative", "no small-amplitude reference"],
     ),
     "seed": ("[stroke]\nseed = -1\n", ["[stroke] seed = -1", "[0, 2^63)"]),
+    "min_clearance": (
+        "[objective]\nmin_clearance = 1.5\n",
+        ["[objective] min_clearance = 1.5", "[0, 1)"],
+    ),
 }
 
 
@@ -411,6 +415,13 @@ def test_bad_run_section_is_one_line_naming_section_and_key(tmp_path, name):
     message = load_error(write(tmp_path, text))
     for part in expected:
         assert part in message, message
+
+
+def test_min_clearance_reaches_the_problem_and_the_echoed_config(tmp_path):
+    cfg = load_config(write(tmp_path, '[objective]\nstroke = "harmonic"\nmin_clearance = 0.05\n'))
+    assert build_problem(cfg).min_clearance == 0.05
+    assert cfg.to_dict()["objective"]["min_clearance"] == 0.05
+    assert build_problem(load_config(write(tmp_path, "", "empty.toml"))).min_clearance == 0.0
 
 
 def test_ill_posedness_reason_is_the_problems_own():

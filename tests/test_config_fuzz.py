@@ -97,7 +97,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "model": {"hydro": STR, "samples": INT},
     "objective": {
         "kind": STR, "stroke": STR, "budget": STR, "amplitude": FLOAT, "power": FLOAT,
-        "geometry": STRINGS, "Phi_bounds": PAIR, "rho_bounds": PAIR,
+        "geometry": STRINGS, "Phi_bounds": PAIR, "rho_bounds": PAIR, "min_clearance": FLOAT,
     },
     "optimiser": {
         "name": STR, "learning_rate": FLOAT, "memory": INT, "steps": INT, "tolerance": FLOAT,

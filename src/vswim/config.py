@@ -648,6 +648,9 @@ class ObjectiveConfig:
             paper's "secure" domain); ``None`` when ``Phi`` is not optimised.
         rho_bounds: box for ``rho`` when optimised (default ``[0.01, 100]``); ``None``
             otherwise.
+        min_clearance: gap between sphere surfaces, in ``L``, in ``[0, 1)``, below which the
+            loss gains the barrier of :attr:`vswim.objectives.Problem.min_clearance` (default
+            0: none; overlap is always refused).
     """
 
     kind: str = "drift"
@@ -658,9 +661,11 @@ class ObjectiveConfig:
     geometry: tuple[str, ...] = ()
     Phi_bounds: tuple[float, float] | None = None
     rho_bounds: tuple[float, float] | None = None
+    min_clearance: float = 0.0
 
     KEYS: ClassVar[tuple[str, ...]] = (
         "kind", "stroke", "budget", "amplitude", "power", "geometry", "Phi_bounds", "rho_bounds",
+        "min_clearance",
     )  # fmt: skip
     PHI_BOUNDS: ClassVar[tuple[float, float]] = (math.pi / 6, 5 * math.pi / 6)
     RHO_BOUNDS: ClassVar[tuple[float, float]] = (0.01, 100.0)
@@ -708,7 +713,9 @@ class ObjectiveConfig:
             else:
                 t.forbid(key, f'applies only when geometry includes "{name}"')
                 bounds[key] = None
-        return cls(kind, stroke, budget, amplitude, power, geometry, **bounds)
+        min_clearance = t.get_float("min_clearance", cls.min_clearance)
+        return cls(kind, stroke, budget, amplitude, power, geometry, **bounds,
+                   min_clearance=min_clearance)  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """The keys that apply to this problem, as a TOML-able dict."""
@@ -720,6 +727,7 @@ class ObjectiveConfig:
         for key in ("Phi_bounds", "rho_bounds"):
             if getattr(self, key) is not None:
                 out[key] = list(getattr(self, key))
+        out["min_clearance"] = self.min_clearance
         return out
 
 
@@ -974,6 +982,7 @@ def build_problem(cfg: Config) -> Problem:
         modes=cfg.stroke.modes,
         hydro=cfg.model.hydro,
         samples=cfg.model.samples,
+        min_clearance=o.min_clearance,
     )
 
 
@@ -1143,7 +1152,7 @@ def _objective_key(message: str, objective: ObjectiveConfig) -> str | None:
     for key in ("Phi_bounds", "rho_bounds"):
         if key in message:
             return key
-    if head in ("stroke", "geometry", "budget"):
+    if head in ("stroke", "geometry", "budget", "min_clearance"):
         return head
     return None
 
