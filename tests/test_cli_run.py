@@ -214,9 +214,9 @@ def test_ill_posed_config_exits_2_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
-def test_no_feasible_start_exits_1_with_one_line(tmp_path):
+def test_infeasible_phase_family_is_a_config_error(tmp_path):
     # The configured small stroke is feasible, but the phase problem's unit amplitudes at
-    # eps = 1.2 make the arm length negative: the optimiser has no start.
+    # eps = 1.2 make the arm length 1 - 1.2 < 0: refused before any work, naming eps.
     config = tmp_path / "infeasible.toml"
     config.write_text(
         '[stroke]\neps = 1.2\ninitial = "coefficients"\n'
@@ -224,8 +224,9 @@ def test_no_feasible_start_exits_1_with_one_line(tmp_path):
     )
     out = tmp_path / "out"
     status, _, stderr = _main(["run", str(config), "--out", str(out)])
-    assert status == 1
-    assert stderr.startswith("vswim: error: no starting point") and stderr.count("\n") == 1
+    assert status == 2 and stderr.count("\n") == 1
+    assert '[stroke] eps = 1.2: is too large for stroke = "phase"' in stderr
+    assert "arm 0 non-positive (length -0.2)" in stderr
     assert not out.exists()
 
 

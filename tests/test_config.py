@@ -245,6 +245,8 @@ def test_overlap_is_checked_at_every_configured_sample(tmp_path):
         "robot": {"delta": 0.36},
         "stroke": {"initial": "coefficients", "eps": 0.5, "cos": cos, "sin": sin},
         "model": {"samples": 256},
+        # optimised as given (at its own power), not as the unit-amplitude phase family
+        "objective": {"stroke": "fourier", "budget": "power"},
     }
     coarse = parse_config({**data, "model": {"samples": 9}})
     few = vswim.simulate(build_robot(coarse), build_stroke(coarse), eps=0.5, hydro="rpy", samples=9)

@@ -1051,6 +1051,7 @@ def _validate(cfg: Config, tables: Mapping[str, _Table]) -> Config:
     _check_resolved(cfg, build_stroke(cfg), stroke_t, "eps" if "eps" in stroke_t.data else None)
     if cfg.objective.stroke == "phase" and cfg.stroke.eps * cfg.robot.delta < MIN_RESOLVED:
         raise stroke_t.error("eps", _unresolved(cfg.stroke.eps, cfg.robot.delta, "phase"))
+    _check_phase_start(cfg, problem, stroke_t)
     work = cfg.optimiser.starts * cfg.model.samples
     if work > MAX_START_SAMPLES:
         raise tables["optimiser"].error(
@@ -1138,6 +1139,24 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: _
     except (FloatingPointError, ValueError) as err:
         raise t.error(key, f"the starting stroke it gives cannot be simulated: {err}") from err
     _check_resolved(cfg, start, t, key, "starting stroke")
+
+
+def _check_phase_start(cfg: Config, problem: Problem, t: _Table) -> None:
+    """The ``"phase"`` family has unit amplitudes whatever the initial stroke: its starting
+    stroke (the initial stroke's phase lag) must be feasible at ``[stroke] eps``."""
+    if cfg.objective.stroke != "phase":
+        return
+    start = decode(problem, initial_parameters(problem, build_stroke(cfg)))[1]
+    start = FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
+    try:
+        simulate(build_robot(cfg), start, eps=cfg.stroke.eps, hydro=cfg.model.hydro,
+                 samples=cfg.model.samples)  # fmt: skip
+    except (StrokeInfeasibleError, ModelBreakdownError) as err:
+        raise t.error(
+            "eps",
+            'is too large for stroke = "phase", whose amplitudes are 1 (l~ = cos tau, phi~ = '
+            f"cos(tau - theta)): {_one_line(str(err))}",
+        ) from err
 
 
 def _objective_key(message: str, objective: ObjectiveConfig) -> str | None:
