@@ -7,8 +7,6 @@ run once per module and shared between the tests; reruns of the same problem hit
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 from pathlib import Path
@@ -19,6 +17,7 @@ import numpy as np
 import pytest
 
 import vswim.optimise as optimise_module
+from _cli import run_cli
 from _results import resimulate
 from vswim import objectives
 from vswim.analytic import best_phase_efficiency
@@ -46,13 +45,6 @@ def test_every_shipped_config_is_covered():
     assert sorted(p.name for p in CONFIGS.glob("*.toml")) == sorted(VARIANTS)
 
 
-def _main(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(argv)
-    return status, out.getvalue(), err.getvalue()
-
-
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """``run(name)``: ``vswim run configs/NAME --out DIR`` with its variant's arguments, once
@@ -62,7 +54,7 @@ def run(tmp_path_factory):
     def get(name: str):
         if name not in done:
             out = tmp_path_factory.mktemp(name.removesuffix(".toml")) / "run"
-            status, stdout, _ = _main(
+            status, stdout, _ = run_cli(
                 ["run", str(CONFIGS / name), "--out", str(out), *VARIANTS[name]]
             )
             result = json.loads((out / "result.json").read_text()) if status == 0 else {}
@@ -181,7 +173,7 @@ def test_default_run_writes_the_figures(run):
 def test_same_config_and_seed_give_identical_files(run, tmp_path):
     _, first, _, _ = run("paper_phase.toml")
     argv = ["run", str(CONFIGS / "paper_phase.toml"), "--out", str(tmp_path), "--no-figures"]
-    assert _main(argv)[0] == 0
+    assert run_cli(argv)[0] == 0
     for name in ("result.json", "result.npz"):
         assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
 
@@ -191,7 +183,7 @@ def test_failed_expectation_prints_failed_and_exits_0(tmp_path):
     text = text.replace("analytic_relative = [0, 5e-3]", "scaled_value = [0.5, 1e-3]")
     config = tmp_path / "wrong.toml"
     config.write_text(text)
-    status, stdout, stderr = _main(
+    status, stdout, stderr = run_cli(
         ["run", str(config), "--out", str(tmp_path / "o"), "--no-figures"]
     )
     assert status == 0
@@ -207,7 +199,7 @@ def test_ill_posed_config_exits_2_and_writes_nothing(tmp_path):
     config = tmp_path / "ill.toml"
     config.write_text('[objective]\nkind = "drift"\nstroke = "fourier"\nbudget = "amplitude"\n')
     out = tmp_path / "out"
-    status, stdout, stderr = _main(["run", str(config), "--out", str(out)])
+    status, stdout, stderr = run_cli(["run", str(config), "--out", str(out)])
     assert status == 2 and stdout == ""
     assert stderr.startswith(f"vswim: error: {config}: [objective] budget")
     assert "ill posed" in stderr and stderr.count("\n") == 1
@@ -223,7 +215,7 @@ def test_infeasible_phase_family_is_a_config_error(tmp_path):
         "cos = [[0.1], [0.0]]\nsin = [[0.0], [0.1]]\n[model]\nsamples = 16\n"
     )
     out = tmp_path / "out"
-    status, _, stderr = _main(["run", str(config), "--out", str(out)])
+    status, _, stderr = run_cli(["run", str(config), "--out", str(out)])
     assert status == 2 and stderr.count("\n") == 1
     assert '[stroke] eps = 1.2: is too large for stroke = "phase"' in stderr
     assert "arm 0 non-positive (length -0.2)" in stderr
@@ -234,7 +226,7 @@ def test_infeasible_phase_family_is_a_config_error(tmp_path):
     "argv", [["run"], ["run", "x.toml", "--steps", "0"], ["run", "x.toml", "--starts", "two"]]
 )
 def test_run_usage_errors_exit_2(argv):
-    status, _, stderr = _main(argv)
+    status, _, stderr = run_cli(argv)
     assert status == 2 and stderr.startswith("vswim: error: ") and "--help" in stderr
 
 
@@ -326,7 +318,7 @@ def test_nan_in_every_start_exits_1_writes_no_result_and_keeps_the_last_good_ite
     config = tmp_path / "nan.toml"
     config.write_text(NAN_CONFIG.format(seed=3))
     out = tmp_path / "out"
-    status, stdout, stderr = _main(["run", str(config), "--out", str(out)])
+    status, stdout, stderr = run_cli(["run", str(config), "--out", str(out)])
     assert status == 1 and stdout == "" and stderr.count("\n") == 1
     assert stderr.startswith("vswim: error: every start stopped on a bad iterate: start 0 at step")
     assert stderr.count("the objective is not finite") == 2
@@ -345,7 +337,7 @@ def test_nan_in_one_start_leaves_it_out_of_the_result_with_a_warning(tmp_path, n
     config = tmp_path / "nan.toml"
     config.write_text(NAN_CONFIG.format(seed=1))
     out = tmp_path / "out"
-    status, _, stderr = _main(["run", str(config), "--out", str(out)])
+    status, _, stderr = run_cli(["run", str(config), "--out", str(out)])
     assert status == 0
     warning = [line for line in stderr.splitlines() if "warning" in line]
     assert len(warning) == 1 and warning[0].startswith(

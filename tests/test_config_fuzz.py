@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import io
 import json
 import math
 import re
@@ -38,7 +37,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vswim.cli import main
+from _cli import run_cli
 from vswim.config import (
     MAX_MEMORY,
     MAX_MODES,
@@ -478,13 +477,6 @@ def workspace() -> Iterator[tuple[Path, Path]]:
         contextlib.chdir(cwd),
     ):
         yield Path(config_dir), Path(cwd)
-
-
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(argv)
-    return status, out.getvalue(), err.getvalue()
 
 
 def check_case(case: Case, command: str) -> str:

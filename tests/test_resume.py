@@ -9,8 +9,6 @@ it did (the checkpoint's step is strictly between 0 and the last step).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import re
@@ -25,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _cli import run_cli
 from vswim import checkpoint
-from vswim.cli import main
 
 CONFIG = """\
 [robot]
@@ -65,13 +63,6 @@ figures = false
 FILES = ("result.json", "result.npz", checkpoint.NAME)
 
 
-def _main(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(argv)
-    return status, out.getvalue(), err.getvalue()
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The config file and the folder of an uninterrupted run (in this process)."""
@@ -79,7 +70,7 @@ def reference(tmp_path_factory):
     config = root / "small.toml"
     config.write_text(CONFIG)
     out = root / "reference"
-    status, _, stderr = _main(["run", str(config), "--out", str(out)])
+    status, _, stderr = run_cli(["run", str(config), "--out", str(out)])
     assert status == 0, stderr
     return config, out
 
@@ -138,7 +129,7 @@ def test_sigint_saves_progress_and_resume_gives_the_same_files(reference, tmp_pa
     assert stderr.count("\n") == 1 and stderr.startswith(f"vswim: interrupted; step {saved} is")
     command = stderr.partition("continue with: ")[2].strip()
     assert command == f"vswim run {shlex.quote(str(config))} --resume {shlex.quote(str(out))}"
-    status, stdout, _ = _main(shlex.split(command)[1:])
+    status, stdout, _ = run_cli(shlex.split(command)[1:])
     assert status == 0 and "wrote" in stdout
     _assert_same_files(out, ref)
 
@@ -155,7 +146,7 @@ def test_sigkill_then_resume_gives_the_same_files(reference, tmp_path):
     # what a writer killed between writing and renaming leaves (pid 2**22 + 1 cannot exist)
     stale = out / f".{checkpoint.NAME}.{2**22 + 1}.0123abcd.tmp"
     stale.write_bytes(b"partial")
-    status, _, stderr = _main(["run", str(config), "--resume", str(out)])
+    status, _, stderr = run_cli(["run", str(config), "--resume", str(out)])
     assert status == 0, stderr
     _assert_same_files(out, ref)
     assert sorted(p.name for p in out.iterdir()) == sorted(FILES)  # the stale file is gone
@@ -178,7 +169,7 @@ def test_resuming_a_finished_run_rewrites_the_same_files(reference, tmp_path):
     shutil.copytree(ref, out)
     (out / "result.json").unlink()
     (out / "result.npz").write_bytes(b"stale")
-    status, _, stderr = _main(["run", str(config), "--resume", str(out)])
+    status, _, stderr = run_cli(["run", str(config), "--resume", str(out)])
     assert status == 0, stderr
     _assert_same_files(out, ref)
 
@@ -231,7 +222,7 @@ def test_resume_refuses_what_would_not_continue_the_same_run(reference, tmp_path
         data = (out / checkpoint.NAME).read_bytes()
         (out / checkpoint.NAME).write_bytes(data[: len(data) // 3])
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    status, stdout, stderr = _main(argv)
+    status, stdout, stderr = run_cli(argv)
     assert status == 2 and stdout == "" and stderr.count("\n") == 1
     assert stderr.startswith("vswim: error: ")
     assert re.search(message, stderr), stderr

@@ -16,7 +16,6 @@ order ``eps^2 delta`` while ``U_x`` is of order ``eps``, this bound matters at t
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import math
 from collections.abc import Iterator
@@ -27,9 +26,9 @@ import numpy as np
 import pytest
 
 import vswim
+from _cli import run_cli
 from vswim import analytic, objectives, reproduce
 from vswim import optimise as optimise_module
-from vswim.cli import main
 
 U_ROUND = np.finfo(np.float64).eps / 2
 
@@ -73,13 +72,6 @@ def paper_U(Phi: float, rho: float) -> float:
     rho / sin^2 Phi]``."""
     bracket = 4 * math.sin(Phi) * (1 - 6 * rho * math.cos(Phi) ** 2) + rho / math.sin(Phi) ** 2
     return 3 * rho / (2 * (1 + 2 * rho) ** 3) * bracket
-
-
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(argv)
-    return status, out.getvalue(), err.getvalue()
 
 
 def evaluate_cli(tmp_path: Path, text: str) -> tuple[int, str, dict | None]:

@@ -5,8 +5,6 @@ one, memory bounded by the chunk size, the optimisation mode, and the command li
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import os
@@ -23,8 +21,8 @@ import numpy as np
 import pytest
 
 import vswim
+from _cli import run_cli
 from vswim import sweep
-from vswim.cli import main
 from vswim.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -470,20 +468,13 @@ def test_optimise_mode_finds_the_best_phase_at_every_point(tmp_path):
 # --------------------------------------------------------------------------------------------
 
 
-def _main(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main(argv)
-    return status, out.getvalue(), err.getvalue()
-
-
 def test_cli_sweep_writes_npz_json_and_maps_then_refuses_to_overwrite(tmp_path):
     axes = {"Phi": {"low": 0.5, "high": 2.6, "num": 24},
             "rho": {"low": 0.05, "high": 5.0, "num": 20, "scale": "log"}}  # fmt: skip
     doc = _doc(axes, {"chunk": 200})
     config = _write_config(tmp_path / "map.toml", doc)
     out = tmp_path / "map"
-    status, stdout, stderr = _main(["sweep", str(config), "--out", str(out)])
+    status, stdout, stderr = run_cli(["sweep", str(config), "--out", str(out)])
     assert status == 0, stderr
     assert "points/s" in stderr and stderr.count("sweep [process 0]: chunk") == 3
     assert "paper: max V / (eps^2 delta) = " in stdout
@@ -495,9 +486,9 @@ def test_cli_sweep_writes_npz_json_and_maps_then_refuses_to_overwrite(tmp_path):
     with np.load(out / "sweep.npz") as data:
         assert data["drift"].shape == (1, 24, 20)
         np.testing.assert_array_equal(data["axis_rho"], np.geomspace(0.05, 5.0, 20))
-    status, _, stderr = _main(["sweep", str(config), "--out", str(out)])
+    status, _, stderr = run_cli(["sweep", str(config), "--out", str(out)])
     assert status == 2 and "--resume" in stderr and stderr.count("\n") == 1
-    status, _, _ = _main(["sweep", str(config), "--out", str(out), "--resume", "--quiet"])
+    status, _, _ = run_cli(["sweep", str(config), "--out", str(out), "--resume", "--quiet"])
     assert status == 0
 
 
@@ -510,7 +501,7 @@ def test_cli_sweep_writes_npz_json_and_maps_then_refuses_to_overwrite(tmp_path):
 )
 def test_cli_sweep_usage_errors(tmp_path, extra, words):
     config = _write_config(tmp_path / "c.toml", _drift_doc(3, 10))
-    status, _, stderr = _main(["sweep", str(config), "--out", str(tmp_path / "o"), *extra])
+    status, _, stderr = run_cli(["sweep", str(config), "--out", str(tmp_path / "o"), *extra])
     assert status == 2 and words in stderr
     assert not (tmp_path / "o").exists()
 
@@ -518,7 +509,7 @@ def test_cli_sweep_usage_errors(tmp_path, extra, words):
 def test_cli_sweep_bad_config_writes_nothing(tmp_path):
     config = tmp_path / "bad.toml"
     config.write_text('[sweep.axes]\nPhi = [0.5, 1.0]\nrhoo = [0.3]\n[model]\nhydro = "paper"\n')
-    status, _, stderr = _main(["sweep", str(config), "--out", str(tmp_path / "o")])
+    status, _, stderr = run_cli(["sweep", str(config), "--out", str(tmp_path / "o")])
     assert status == 2 and "[sweep.axes] rhoo = [0.3]: unknown key; did you mean 'rho'?" in stderr
     assert not (tmp_path / "o").exists()
 
