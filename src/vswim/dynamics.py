@@ -250,8 +250,8 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
     cos, sin = jnp.real(rotation), jnp.imag(rotation)
     u = dl * cos - l * sin * dphi  # velocity of sphere 1 relative to sphere 0
     w = dl * sin + l * cos * dphi
-    drag = robot.drag_radii()
-    r0, r1 = drag[0], drag[1]
+    radii = robot.drag_radii()
+    r0, r1 = radii[0], radii[1]
     # |r| for the pairs (0, 1) = (0, 2) and (1, 2); n n^T does not depend on the orientation
     d01, d12 = jnp.abs(l), 2.0 * jnp.abs(l * sin)
     alpha01, beta01 = pair_coefficients(hydro, d01, r0, r1, robot.delta)
@@ -262,6 +262,8 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
     g_ac = 2.0 * beta01 * cos * sin / d01
     g_bb = 2.0 * s1 + 2.0 * alpha12 / d12
     g_cc = 2.0 * s1 - 2.0 * (alpha12 + beta12) / d12
+    # the arrowhead's last pivot, eliminated in the order (b, c, a)
+    schur = g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc
 
     if hydro == "paper":
 
@@ -270,7 +272,6 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
             return g_aa * a + g_ab * b + g_ac * c, g_ab * a + g_bb * b, g_ac * a + g_cc * c
 
     else:
-        schur = g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc
 
         def apply_k(x):  # D G^-1 D x, by the arrowhead's Schur complement
             a, b, c = x[0], 2.0 * x[1], 2.0 * x[2]
@@ -295,8 +296,7 @@ def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: 
         multipliers=jnp.stack([tension, moment]),
         power=-(fa * ux + 2.0 * (fb * (ux + u) + fc * w)),
         drag=k_h[0] + k_h[1],
-        # the arrowhead's pivots, eliminated in the order (b, c, a)
-        definiteness=jnp.minimum(jnp.minimum(g_bb, g_cc), g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc),
+        definiteness=jnp.minimum(jnp.minimum(g_bb, g_cc), schur),
     )
 
 
