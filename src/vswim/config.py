@@ -1120,8 +1120,7 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: _
 
     try:
         if key == "amplitude":
-            start = decode(problem, initial_parameters(problem, stroke))[1]
-            start = FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
+            start = _starting_stroke(problem, stroke)
             run(start)
         else:
             # the power budget rescales the stroke: P ~ s^2, refined with the simulated power
@@ -1141,13 +1140,19 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: _
     _check_resolved(cfg, start, t, key, "starting stroke")
 
 
+def _starting_stroke(problem: Problem, initial: FourierStroke) -> FourierStroke:
+    """The stroke the optimiser starts from: ``initial`` brought into the problem's family and
+    budget, as concrete arrays (so that :func:`simulate` checks it)."""
+    start = decode(problem, initial_parameters(problem, initial))[1]
+    return FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
+
+
 def _check_phase_start(cfg: Config, problem: Problem, t: _Table) -> None:
     """The ``"phase"`` family has unit amplitudes whatever the initial stroke: its starting
     stroke (the initial stroke's phase lag) must be feasible at ``[stroke] eps``."""
     if cfg.objective.stroke != "phase":
         return
-    start = decode(problem, initial_parameters(problem, build_stroke(cfg)))[1]
-    start = FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
+    start = _starting_stroke(problem, build_stroke(cfg))
     try:
         simulate(build_robot(cfg), start, eps=cfg.stroke.eps, hydro=cfg.model.hydro,
                  samples=cfg.model.samples)  # fmt: skip
