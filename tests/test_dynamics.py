@@ -18,13 +18,10 @@ from jax.test_util import check_grads
 
 import vswim
 from vswim import analytic
-from vswim.dynamics import (
-    _lab_frame,
-    collinear_instantaneous,
-    instantaneous_general,
-    mirror_instantaneous,
-)
-from vswim.hydrodynamics import coupling_matrix
+from vswim.balance import instantaneous_general
+from vswim.dynamics import _lab_frame
+from vswim.robots.linear import collinear_instantaneous
+from vswim.robots.v import mirror_instantaneous
 
 SMALL = [  # (Phi, rho, theta): spread over the domain, away from the zeros of U
     (1.2, 0.3, np.pi / 2),
@@ -446,7 +443,7 @@ STROKE = vswim.harmonic_stroke(1.0)
         ({"samples": 2}, ValueError, r"samples must be at least 2 K \+ 1 = 3"),
         ({"samples": 32.0}, TypeError, r"samples must be an integer"),
         ({"stroke": "harmonic"}, TypeError, r"stroke must be a FourierStroke"),
-        ({"robot": (1.2, 0.3)}, TypeError, r"robot must be a VRobot or LinearRobot"),
+        ({"robot": (1.2, 0.3)}, TypeError, r"robot must be a vswim.robots.Robot"),
         (
             {"robot": vswim.VRobot([1.0, 1.2], 0.3, 0.05)},
             ValueError,
@@ -525,7 +522,9 @@ def test_definiteness_has_the_sign_of_the_restricted_model_matrix_smallest_eigen
     signs = []
     for robot, q, basis in cases:
         q = jnp.asarray(q)
-        matrix = coupling_matrix(hydro, robot.body_positions(q), robot.drag_radii(), robot.delta)
+        matrix = vswim.hydro.get(hydro).coupling_matrix(
+            robot.body_positions(q), robot.drag_radii(), robot.delta
+        )
         want = np.linalg.eigvalsh(basis.T @ np.asarray(matrix) @ basis).min() > 0
         got = float(vswim.instantaneous(robot, q, jnp.ones(2), hydro).definiteness) > 0
         assert got == want, (robot, q)

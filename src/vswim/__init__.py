@@ -7,17 +7,20 @@ Everything is float64: enable JAX's x64 mode (``JAX_ENABLE_X64=1`` or
 from importlib.metadata import PackageNotFoundError, version
 
 from vswim import analytic as analytic
+from vswim import hydro as hydro
+from vswim import robots as robots
 from vswim._checks import PrecisionError as PrecisionError
-from vswim.dynamics import Instant as Instant
+from vswim.balance import Instant as Instant
+from vswim.balance import instantaneous as instantaneous
 from vswim.dynamics import ModelBreakdownError as ModelBreakdownError
 from vswim.dynamics import StrokeInfeasibleError as StrokeInfeasibleError
 from vswim.dynamics import SwimResult as SwimResult
-from vswim.dynamics import instantaneous as instantaneous
 from vswim.dynamics import is_dissipative as is_dissipative
 from vswim.dynamics import simulate as simulate
-from vswim.geometry import LinearRobot as LinearRobot
-from vswim.geometry import VRobot as VRobot
-from vswim.hydrodynamics import MODELS as MODELS
+from vswim.hydro import MODELS as MODELS
+from vswim.robots import LinearRobot as LinearRobot
+from vswim.robots import Robot as Robot
+from vswim.robots import VRobot as VRobot
 from vswim.stroke import FourierStroke as FourierStroke
 from vswim.stroke import harmonic_stroke as harmonic_stroke
 

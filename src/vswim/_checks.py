@@ -18,6 +18,24 @@ import numpy as np
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+class ParameterError(ValueError):
+    """A parameter is out of its allowed range or ill posed; ``parameter`` names it as the
+    library does (``"rho"``, ``"Phi_bounds"``, ``"hydro"``), so that a caller (the config
+    loader) can point at its own name for it without reading the message."""
+
+    def __init__(self, parameter: str, message: str) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+
+
+class ParameterTypeError(TypeError):
+    """A parameter has the wrong type; ``parameter`` names it (see :class:`ParameterError`)."""
+
+    def __init__(self, parameter: str, message: str) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+
+
 class PrecisionError(RuntimeError):
     """JAX's 64-bit mode is off: the drift is a 1e-6 fraction of what is averaged, so noise."""
 
@@ -54,19 +72,19 @@ def as_float64(name: str, value: Any) -> jax.Array:
     if isinstance(value, jax.core.Tracer):
         return value.astype(jnp.float64) if jnp.issubdtype(value.dtype, jnp.number) else value
     if isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be a real number, got the boolean {value!r}")
+        raise ParameterTypeError(name, f"{name} must be a real number, got the boolean {value!r}")
     try:
         arr = np.asarray(value)
     except Exception as err:  # pragma: no cover - numpy's own message is appended
-        raise TypeError(f"{name} must be a real number, got {value!r}") from err
+        raise ParameterTypeError(name, f"{name} must be a real number, got {value!r}") from err
     if arr.dtype == object or not (
         np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)
     ):
-        raise TypeError(
-            f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
+        raise ParameterTypeError(
+            name, f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
         )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ParameterError(name, f"{name} must be finite, got {value!r}")
     return jnp.asarray(arr, dtype=jnp.float64)
 
 
@@ -79,7 +97,8 @@ def check_range(
     low_open: bool = True,
     high_open: bool = True,
 ) -> None:
-    """Raise ``ValueError`` naming ``name`` and the allowed interval if a concrete value is out."""
+    """Raise :class:`ParameterError` naming ``name`` and the allowed interval if a concrete
+    value is out."""
     if not is_concrete(value):
         return
     arr = np.asarray(value)
@@ -94,7 +113,9 @@ def check_range(
         lo = "-inf" if low is None else _fmt(low)
         hi = "inf" if high is None else _fmt(high)
         bad = arr[~ok].ravel()[0] if arr.ndim else arr
-        raise ValueError(f"{name} must lie in {left}{lo}, {hi}{right}, got {float(bad)!r}")
+        raise ParameterError(
+            name, f"{name} must lie in {left}{lo}, {hi}{right}, got {float(bad)!r}"
+        )
 
 
 def _fmt(x: float) -> str:

@@ -9,14 +9,13 @@ model.
 
 from __future__ import annotations
 
-import functools
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
-from vswim.hydrodynamics import check_model
+from vswim.hydro import ModelLike
 from vswim.stroke import FourierStroke
 
 __all__ = [
@@ -46,10 +45,10 @@ PAPER_AMPLITUDE: float = float(np.sqrt(2.0))
 
 
 @needs_x64
-def coupling(hydro: str) -> float:
-    """Leading-order hydrodynamic coupling relative to the paper's: 1 for ``paper``, 1/2 else."""
-    check_model(hydro)
-    return 1.0 if hydro == "paper" else 0.5
+def coupling(hydro: ModelLike) -> float:
+    """Leading-order hydrodynamic coupling relative to the paper's
+    (:attr:`vswim.hydro.Model.coupling`): 1 for ``paper``, 1/2 for ``oseen`` and ``rpy``."""
+    return hydro_models.get(hydro).coupling
 
 
 @needs_x64
@@ -80,13 +79,13 @@ def shape_correlation(stroke: FourierStroke) -> jax.Array:
 
 
 @needs_x64
-def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: str = "paper") -> jax.Array:
+def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: ModelLike = "paper") -> jax.Array:
     """V-robot drift ``V = 2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` (eq. V), times ``coupling``."""
     return coupling(hydro) * 2.0 * eps**2 * delta * U(Phi, rho) * shape_correlation(stroke)
 
 
 @needs_x64
-def harmonic_drift(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
+def harmonic_drift(Phi, rho, delta, eps, theta, hydro: ModelLike = "paper") -> jax.Array:
     """Harmonic-stroke V-robot drift ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
     return coupling(hydro) * eps**2 * delta * U(Phi, rho) * jnp.sin(theta)
 
@@ -118,7 +117,7 @@ def harmonic_power(Phi, rho, eps, theta) -> jax.Array:
 
 
 @needs_x64
-def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: str = "paper") -> jax.Array:
+def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: ModelLike = "paper") -> jax.Array:
     """Lighthill efficiency ``E = 3 V^2 / P`` of the harmonic stroke, from eqs. VV and P5:
 
     ``E = eps^2 delta^2 sin^2(theta) U^2 (1 + 2 rho)^2 / (2 rho W)`` (times ``coupling^2``).
@@ -140,7 +139,7 @@ def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
 
 
 @needs_x64
-def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen") -> jax.Array:
+def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: ModelLike = "oseen") -> jax.Array:
     """Drift of the linear three-sphere robot with equal mean arms, leading order:
 
     ``V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 * eps^2 delta <l~1 dl~2/dtau>`` for Oseen coupling,
@@ -160,7 +159,7 @@ def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: str = "oseen")
 
 @needs_x64
 def best_phase_efficiency(
-    Phi, rho, delta, eps, hydro: str = "paper"
+    Phi, rho, delta, eps, hydro: ModelLike = "paper"
 ) -> tuple[jax.Array, jax.Array]:
     """The phase ``theta`` maximising the harmonic-stroke efficiency, and that efficiency.
 
@@ -188,7 +187,7 @@ def _split_stroke(theta, beta, amplitude) -> FourierStroke:
 
 @needs_x64
 def best_split_efficiency(
-    Phi, rho, delta, eps, amplitude=PAPER_AMPLITUDE, hydro: str = "paper"
+    Phi, rho, delta, eps, amplitude=PAPER_AMPLITUDE, hydro: ModelLike = "paper"
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Largest efficiency over all strokes whose coefficients have L2 norm ``amplitude``.
 
@@ -201,10 +200,11 @@ def best_split_efficiency(
     ``(theta, beta, efficiency)``.
     """
 
-    return _best_split(Phi, rho, delta, eps, amplitude, hydro)
+    # the model is a pytree argument, not a static one: its class is part of the trace
+    return _best_split(Phi, rho, delta, eps, amplitude, hydro_models.get(hydro))
 
 
-@functools.partial(jax.jit, static_argnames="hydro")
+@jax.jit
 def _best_split(Phi, rho, delta, eps, amplitude, hydro):
     def efficiency(x):
         stroke = _split_stroke(x[0], x[1], amplitude)
@@ -221,7 +221,7 @@ def _best_split(Phi, rho, delta, eps, amplitude, hydro):
 
 
 @needs_x64
-def max_drift_at_power(Phi, rho, delta, power_budget, hydro: str = "paper") -> jax.Array:
+def max_drift_at_power(Phi, rho, delta, power_budget, hydro: ModelLike = "paper") -> jax.Array:
     """Largest V-robot drift over all strokes of mean power ``P0``, at small amplitude.
 
     With ``V = 2 eps^2 delta U <l~ phi~_tau>`` bilinear and ``P = eps^2 x^T Q x`` quadratic in

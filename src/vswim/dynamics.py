@@ -1,23 +1,14 @@
-"""Constrained Stokes dynamics of a planar body of spheres with a prescribed stroke.
+"""One period of a planar body of spheres running a prescribed stroke.
 
-At zero Reynolds number and with massless spheres and arms the dynamics is instantaneous and
-linear. For a shape ``q(tau)`` the sphere centres are ``x_nu = c + Rot(alpha) b_nu(q)`` with
-``c`` the body origin, ``alpha`` the heading and ``b_nu`` the body-frame positions of the robot.
-In the body frame (``alpha = 0``, ``c = 0``) the sphere velocities are
-
-    v = T w + J dq/dtau,    w = (U_x, U_y, Omega),
-
-with ``T`` the rigid-body modes (two translations and a rotation about the body origin) and
-``J = db/dq``. The shape is enforced by the arms, so the only unknowns are ``w`` and the
-Lagrange multipliers of the shape constraints (for the V-robot the arm tension ``f`` and the
-bending moment ``g`` of eqs. Lagr-contstr ... eqns-main-final). With friction ``F = -R v``:
-
-    T^T F = 0                      (no net force nor torque: generalised forces of X, Y, alpha)
-    lambda = -J^T F                (multipliers: Q_alpha + lambda_alpha = 0 for shape coordinates)
-    P = -F . v = lambda . dq/dtau  (power delivered by the arms)
-
-Period means over ``N`` uniform samples converge spectrally for a smooth stroke. Units: time in
-``1/omega`` (so ``t = tau``), lengths in ``L``, forces in ``6 pi eta R_char L omega``.
+For a shape ``q(tau) = q0 + eps q~(tau)`` the sphere centres are ``x_nu = c + Rot(alpha) b_nu(q)``
+with ``c`` the body origin, ``alpha`` the heading and ``b_nu`` the body-frame positions of the
+robot. At each of ``N`` uniform phases the force- and torque-free balance
+(:mod:`vswim.balance`) gives the body velocity ``w = (U_x, U_y, Omega)``, the multipliers of the
+shape constraints (for the V-robot the arm tension ``f`` and the bending moment ``g`` of eqs.
+Lagr-contstr ... eqns-main-final) and the power; the period means give the drift, power and
+efficiency, and the lab-frame path follows from ``w`` mode by mode. Period means converge
+spectrally for a smooth stroke. Units: time in ``1/omega`` (so ``t = tau``), lengths in ``L``,
+forces in ``6 pi eta R_char L omega`` (docs/model.md §1).
 """
 
 from __future__ import annotations
@@ -31,15 +22,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._checks import as_float64, check_range, is_concrete, needs_x64, require_x64
-from vswim._linalg import smallest_pivot, solve_small
-from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
-from vswim.hydrodynamics import (
-    check_model,
-    coupling_matrix,
-    pair_coefficients,
-    self_coefficient,
+from vswim import hydro as hydro_models
+from vswim._checks import (
+    ParameterError,
+    ParameterTypeError,
+    as_float64,
+    check_range,
+    is_concrete,
+    require_x64,
 )
+from vswim.balance import Instant, instantaneous
+from vswim.hydro import Model, ModelLike
+from vswim.robots.base import Robot
 from vswim.stroke import FourierStroke, sample_times, synthesise
 
 __all__ = [
@@ -47,47 +41,26 @@ __all__ = [
     "ModelBreakdownError",
     "StrokeInfeasibleError",
     "SwimResult",
-    "instantaneous",
-    "instantaneous_general",
     "is_dissipative",
-    "mirror_instantaneous",
     "simulate",
 ]
 
 
-class StrokeInfeasibleError(ValueError):
-    """A stroke makes two spheres overlap, or an arm length non-positive, at some instant."""
+class StrokeInfeasibleError(ParameterError):
+    """A stroke makes two spheres overlap, or an arm length non-positive, at some instant
+    (``parameter``: ``"eps"``, the amplitude that makes it so)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__("eps", message)
 
 
-class ModelBreakdownError(ValueError):
+class ModelBreakdownError(ParameterError):
     """The hydrodynamic model is not dissipative (its resistance is not positive definite) at
-    some instant of the stroke, so what it predicts there is not physics."""
+    some instant of the stroke, so what it predicts there is not physics (``parameter``:
+    ``"hydro"``)."""
 
-
-class Instant(NamedTuple):
-    """Solution of the instantaneous force and torque balance at one shape.
-
-    Attributes:
-        body_velocity: ``w = (U_x, U_y, Omega)`` of the body origin, in the body frame.
-        velocities: sphere velocities ``v_nu``, shape ``(n, 2)``.
-        forces: hydrodynamic friction forces ``F_nu`` on the spheres, shape ``(n, 2)``.
-        multipliers: ``lambda = -J^T F``, one per shape coordinate (V-robot: ``(f, g)``).
-        power: ``-sum_nu F_nu . v_nu``, the rate of work of the arms on the fluid.
-        drag: the force that drags the frozen shape rigidly along ``x`` at unit speed,
-            ``e_x . T^T R T e_x``; positive for any dissipative model.
-        definiteness: the smallest pivot of the elimination of the model matrix restricted to
-            the motions the robot can make (:func:`vswim._linalg.smallest_pivot`; the V-robot's
-            mirror-symmetric motions, the linear robot's axial ones, any motion otherwise):
-            positive exactly when the model dissipates power for every such motion.
-    """
-
-    body_velocity: jax.Array
-    velocities: jax.Array
-    forces: jax.Array
-    multipliers: jax.Array
-    power: jax.Array
-    drag: jax.Array
-    definiteness: jax.Array
+    def __init__(self, message: str) -> None:
+        super().__init__("hydro", message)
 
 
 class SwimResult(NamedTuple):
@@ -131,177 +104,8 @@ class SwimResult(NamedTuple):
     rotation: jax.Array
 
 
-def rigid_modes(b: jax.Array) -> jax.Array:
-    """Sphere velocities of unit ``U_x``, ``U_y`` and ``Omega`` (about the origin), ``(2n, 3)``."""
-    ones, zeros = jnp.ones(b.shape[0]), jnp.zeros(b.shape[0])
-    ux = jnp.stack([ones, zeros], axis=1).reshape(-1)
-    uy = jnp.stack([zeros, ones], axis=1).reshape(-1)
-    omega = jnp.stack([-b[:, 1], b[:, 0]], axis=1).reshape(-1)
-    return jnp.stack([ux, uy, omega], axis=1)
-
-
-@needs_x64
-def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
-    """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
-
-    The symmetric V-robot takes the closed form of :func:`mirror_instantaneous`, the linear
-    robot the ``3 x 3`` solve of :func:`collinear_instantaneous`, any other robot the general
-    solve :func:`instantaneous_general`. All give the same numbers.
-    """
-    if isinstance(robot, VRobot):
-        return mirror_instantaneous(robot, q, q_rate, hydro)
-    if isinstance(robot, LinearRobot):
-        return collinear_instantaneous(robot, q, q_rate, hydro)
-    return instantaneous_general(robot, q, q_rate, hydro)
-
-
-def instantaneous_general(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
-    """Force- and torque-free motion of any planar robot from the full ``2n x 2n`` model matrix.
-
-    Solves ``T^T R (T w + v_shape) = 0`` for ``w = (U_x, U_y, Omega)``, with ``R`` the paper's
-    resistance or the inverse of the ``oseen``/``rpy`` mobility (:mod:`vswim.hydrodynamics`).
-    """
-    b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
-    matrix = coupling_matrix(hydro, b, robot.drag_radii(), robot.delta)
-    modes = rigid_modes(b)
-    v_shape = v_shape.reshape(-1)
-    # R [T | v_shape]: a product for the paper's resistance, a solve for a mobility
-    rhs = jnp.concatenate([modes, v_shape[:, None]], axis=1)
-    r_rhs = matrix @ rhs if hydro == "paper" else solve_small(matrix, rhs)
-    balance = modes.T @ r_rhs  # T^T R [T | v_shape]
-    w = solve_small(balance[:, :3], -balance[:, 3:])[:, 0]
-    forces = -(r_rhs[:, :3] @ w + r_rhs[:, 3])
-    v = modes @ w + v_shape
-    _, pullback = jax.vjp(robot.body_positions, q)
-    (j_t_f,) = pullback(forces.reshape(b.shape))
-    return Instant(
-        body_velocity=w,
-        velocities=v.reshape(b.shape),
-        forces=forces.reshape(b.shape),
-        multipliers=-j_t_f,
-        power=-(forces @ v),
-        drag=balance[0, 0],
-        definiteness=smallest_pivot(matrix),
-    )
-
-
-def collinear_instantaneous(
-    robot: LinearRobot, q: jax.Array, q_rate: jax.Array, hydro: str
-) -> Instant:
-    """Force- and torque-free motion of the linear robot from its ``3 x 3`` axial system.
-
-    With the spheres on the ``x`` axis every pair has ``n = e_x``, so the model matrix does not
-    couple ``x`` to ``y`` and the stroke moves the spheres along ``x`` only: ``U_y = Omega = 0``
-    and only the axial block ``X`` (``X_nu,nu = s_nu``, ``X_nu,mu = (alpha + beta) / r``)
-    matters. With ``K = X`` (``paper``) or ``K = X^-1`` (``oseen``, ``rpy``) the axial forces
-    are ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``.
-    """
-    x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
-    drag_radii = robot.drag_radii()
-    n = x.shape[0]
-    rows = [[self_coefficient(hydro, drag_radii[nu]) if nu == mu else None for mu in range(n)]
-            for nu in range(n)]  # fmt: skip
-    for nu, mu in itertools.combinations(range(n), 2):
-        dist = jnp.abs(x[mu] - x[nu])
-        alpha, beta = pair_coefficients(hydro, dist, drag_radii[nu], drag_radii[mu], robot.delta)
-        rows[nu][mu] = rows[mu][nu] = (alpha + beta) / dist
-    matrix = jnp.stack([jnp.stack(row) for row in rows])
-    rhs = jnp.stack([jnp.ones_like(v_shape), v_shape], axis=1)
-    k_rhs = matrix @ rhs if hydro == "paper" else solve_small(matrix, rhs)
-    drag = jnp.sum(k_rhs[:, 0])
-    ux = -jnp.sum(k_rhs[:, 1]) / drag
-    axial = -(ux * k_rhs[:, 0] + k_rhs[:, 1])
-    v = ux + v_shape
-    zero = jnp.zeros_like(axial)
-    forces = jnp.stack([axial, zero], axis=1)
-    _, pullback = jax.vjp(robot.body_positions, q)
-    (j_t_f,) = pullback(forces)
-    return Instant(
-        body_velocity=jnp.stack([ux, zero[0], zero[0]]),
-        velocities=jnp.stack([v, zero], axis=1),
-        forces=forces,
-        multipliers=-j_t_f,
-        power=-(axial @ v),
-        drag=drag,
-        definiteness=smallest_pivot(matrix),
-    )
-
-
-def mirror_instantaneous(robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: str) -> Instant:
-    """Force- and torque-free motion of the V-robot in closed form, by its mirror symmetry.
-
-    The V-robot and its stroke are symmetric under ``y -> -y`` with spheres 1 and 2 swapped, so
-    ``U_y = Omega = 0`` and every velocity and force field lies in the 3-dimensional symmetric
-    subspace ``s = (a, b, c)``: ``v_0 = (a, 0)``, ``v_1 = (b, c)``, ``v_2 = (b, -c)``. With
-    ``E`` its embedding in the ``6``-vectors and ``D = E^T E = diag(1, 2, 2)``, the model
-    matrix ``X`` reduces to the arrowhead ``G = E^T X E`` (``G_bc = 0``), and the friction is
-    ``D f = -K s`` with ``K = G`` (``paper``, a resistance) or ``K = D G^-1 D`` (``oseen``,
-    ``rpy``, a mobility). Force balance along ``x`` with ``h = (1, 1, 0)`` (unit ``U_x``) gives
-
-        U_x = -(h . K s_shape) / (h . K h),    s_shape = (0, dx_1/dtau, dy_1/dtau),
-
-    a handful of elementwise operations per sample instead of a ``6 x 6`` solve.
-    """
-    l, phi = q[0], q[1]
-    dl, dphi = q_rate[0], q_rate[1]
-    # one complex exponential rather than jnp.cos and jnp.sin: XLA then evaluates the pair once
-    # per sample in a gradient too, instead of copying it into every fused kernel (3x cheaper)
-    rotation = jnp.exp(1j * phi)
-    cos, sin = jnp.real(rotation), jnp.imag(rotation)
-    u = dl * cos - l * sin * dphi  # velocity of sphere 1 relative to sphere 0
-    w = dl * sin + l * cos * dphi
-    radii = robot.drag_radii()
-    r0, r1 = radii[0], radii[1]
-    # |r| for the pairs (0, 1) = (0, 2) and (1, 2); n n^T does not depend on the orientation
-    d01, d12 = jnp.abs(l), 2.0 * jnp.abs(l * sin)
-    alpha01, beta01 = pair_coefficients(hydro, d01, r0, r1, robot.delta)
-    alpha12, beta12 = pair_coefficients(hydro, d12, r1, r1, robot.delta)
-    s1 = self_coefficient(hydro, r1)
-    g_aa = self_coefficient(hydro, r0)
-    g_ab = 2.0 * (alpha01 + beta01 * cos**2) / d01
-    g_ac = 2.0 * beta01 * cos * sin / d01
-    g_bb = 2.0 * s1 + 2.0 * alpha12 / d12
-    g_cc = 2.0 * s1 - 2.0 * (alpha12 + beta12) / d12
-    # the arrowhead's last pivot, eliminated in the order (b, c, a)
-    schur = g_aa - g_ab**2 / g_bb - g_ac**2 / g_cc
-
-    if hydro == "paper":
-
-        def apply_k(x):
-            a, b, c = x
-            return g_aa * a + g_ab * b + g_ac * c, g_ab * a + g_bb * b, g_ac * a + g_cc * c
-
-    else:
-
-        def apply_k(x):  # D G^-1 D x, by the arrowhead's Schur complement
-            a, b, c = x[0], 2.0 * x[1], 2.0 * x[2]
-            za = (a - g_ab * b / g_bb - g_ac * c / g_cc) / schur
-            return za, 2.0 * (b - g_ab * za) / g_bb, 2.0 * (c - g_ac * za) / g_cc
-
-    zero = jnp.zeros_like(u)
-    k_h = apply_k((jnp.ones_like(u), jnp.ones_like(u), zero))
-    k_shape = apply_k((zero, u, w))
-    ux = -(k_shape[0] + k_shape[1]) / (k_h[0] + k_h[1])
-    fa, fb, fc = (-(ux * kh + ks) for kh, ks in zip(k_h, k_shape, strict=True))
-    fb, fc = 0.5 * fb, 0.5 * fc
-    forces = jnp.stack([jnp.stack([fa, zero]), jnp.stack([fb, fc]), jnp.stack([fb, -fc])])
-    velocities = jnp.stack([jnp.stack([ux, zero]), jnp.stack([ux + u, w]), jnp.stack([ux + u, -w])])
-    # lambda = -J^T F with J = db/dq, spheres 1 and 2 contributing alike
-    tension = -2.0 * (fb * cos + fc * sin)
-    moment = -2.0 * l * (fc * cos - fb * sin)
-    return Instant(
-        body_velocity=jnp.stack([ux, zero, zero]),
-        velocities=velocities,
-        forces=forces,
-        multipliers=jnp.stack([tension, moment]),
-        power=-(fa * ux + 2.0 * (fb * (ux + u) + fc * w)),
-        drag=k_h[0] + k_h[1],
-        definiteness=jnp.minimum(jnp.minimum(g_bb, g_cc), schur),
-    )
-
-
 def _clearance(robot: Robot, b: jax.Array) -> jax.Array:
-    a = physical_radii(robot)
+    a = robot.physical_radii()
     gaps = [
         jnp.sqrt(jnp.sum((b[nu] - b[mu]) ** 2)) - a[nu] - a[mu]
         for nu, mu in itertools.combinations(range(b.shape[0]), 2)
@@ -365,7 +169,7 @@ def lighthill_efficiency(radii_sum: jax.Array, drift: jax.Array, power: jax.Arra
     return jnp.where(spends, radii_sum * drift**2 / jnp.where(spends, power, 1.0), 0.0)
 
 
-def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, samples: int):
+def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: Model, samples: int):
     shape = synthesise(robot.reference_shape(), stroke, eps, samples)
     inst = jax.vmap(lambda q, dq: instantaneous(robot, q, dq, hydro))(shape.q, shape.q_rate)
     b = jax.vmap(robot.body_positions)(shape.q)
@@ -394,9 +198,7 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: str, s
     )
 
 
-_simulate_jit = jax.jit(_simulate, static_argnames=("hydro", "samples"))
-
-_ROBOTS = (VRobot, LinearRobot)
+_simulate_jit = jax.jit(_simulate, static_argnames="samples")
 
 
 def simulate(
@@ -404,22 +206,25 @@ def simulate(
     stroke: FourierStroke,
     *,
     eps: float | jax.Array,
-    hydro: str = "paper",
+    hydro: ModelLike = "paper",
     samples: int = 256,
 ) -> SwimResult:
     """Simulate one period of ``robot`` running ``stroke`` at amplitude ``eps``.
 
     The shape is ``q(tau) = q0 + eps * q~(tau)`` (see :mod:`vswim.stroke`). At each of
     ``samples`` uniform phases the force- and torque-free motion is solved exactly within the
-    hydrodynamic model ``hydro`` (:mod:`vswim.hydrodynamics`); the period means give the drift,
-    power and efficiency. Jittable (``hydro`` and ``samples`` static), vmappable over robots and
-    strokes, differentiable in every float input.
+    hydrodynamic model ``hydro`` (:mod:`vswim.hydro`); the period means give the drift, power
+    and efficiency. Jittable (``samples`` static), vmappable over robots, strokes and model
+    parameters, differentiable in every float input.
 
     Args:
-        robot: a :class:`~vswim.VRobot` or :class:`~vswim.LinearRobot`.
-        stroke: the shape oscillation, a :class:`~vswim.FourierStroke` with ``K`` modes.
+        robot: any :class:`vswim.robots.Robot` (:class:`~vswim.VRobot`,
+            :class:`~vswim.LinearRobot`, ...).
+        stroke: the shape oscillation, a :class:`~vswim.FourierStroke` with one row per shape
+            coordinate of the robot and ``K`` modes.
         eps: stroke amplitude ``eps >= 0`` (units of ``L`` for lengths, radians for angles).
-        hydro: ``"paper"``, ``"oseen"`` or ``"rpy"``.
+        hydro: a :class:`vswim.hydro.Model` or the name of one (``"paper"``, ``"oseen"``,
+            ``"rpy"``).
         samples: number ``N >= 2 K + 1`` of uniform phases per period. ``2 K + 1`` resolves
             the stroke, not the drift: the integrand ``U_x(q, dq/dtau)`` is a nonlinear
             function of the stroke with harmonics beyond ``K``, which alias onto the mean
@@ -436,11 +241,22 @@ def simulate(
             ``result.arm_lengths > 0`` and :func:`is_dissipative` instead.
     """
     require_x64("vswim.simulate")
-    check_model(hydro)
-    if not isinstance(robot, _ROBOTS):
-        raise TypeError(f"robot must be a VRobot or LinearRobot, got {type(robot).__name__}")
+    model = hydro_models.get(hydro)
+    if not isinstance(robot, Robot):
+        raise ParameterTypeError(
+            "robot", f"robot must be a vswim.robots.Robot, got {type(robot).__name__}"
+        )
     if not isinstance(stroke, FourierStroke):
-        raise TypeError(f"stroke must be a FourierStroke, got {type(stroke).__name__}")
+        raise ParameterTypeError(
+            "stroke", f"stroke must be a FourierStroke, got {type(stroke).__name__}"
+        )
+    rows = len(robot.shape_names)
+    if stroke.cos.shape[0] != rows:
+        raise ParameterError(
+            "stroke",
+            f"the {robot.title} has {rows} shape coordinates ({', '.join(robot.shape_names)}), "
+            f"so the stroke needs {rows} rows of coefficients, got {stroke.cos.shape[0]}",
+        )
     try:
         samples = operator.index(samples)
     except TypeError:
@@ -461,10 +277,10 @@ def simulate(
     check_range("eps", eps, low=0.0, low_open=False)
     if eps.shape != ():
         raise ValueError(f"eps must be a scalar, got shape {eps.shape}; vmap over it instead")
-    result = _simulate_jit(robot, stroke, eps, hydro=hydro, samples=samples)
-    leaves = jax.tree_util.tree_leaves((robot, stroke, eps))
+    result = _simulate_jit(robot, stroke, eps, model, samples=samples)
+    leaves = jax.tree_util.tree_leaves((robot, stroke, eps, model))
     if all(is_concrete(x) for x in leaves):
-        _check_feasible(robot, result, hydro)
+        _check_feasible(robot, result, model)
     return result
 
 
@@ -476,7 +292,7 @@ def is_dissipative(result: SwimResult) -> jax.Array:
     return jnp.min(result.definiteness) > 0
 
 
-def _check_feasible(robot: Robot, result: SwimResult, hydro: str) -> None:
+def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
     """Raise :class:`StrokeInfeasibleError`, :class:`ModelBreakdownError` or
     ``FloatingPointError`` for a bad concrete result."""
     arms = np.asarray(result.arm_lengths)
@@ -502,7 +318,7 @@ def _check_feasible(robot: Robot, result: SwimResult, hydro: str) -> None:
         margin = np.asarray(result.definiteness)
         j = int(np.argmin(margin))
         raise ModelBreakdownError(
-            f"the {hydro!r} model is not dissipative for this robot and stroke at tau = "
+            f"the {model.name!r} model is not dissipative for this robot and stroke at tau = "
             f"{float(result.tau[j]):.4g} (its matrix is not positive definite: smallest pivot "
             f"{margin[j]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
             "its drift is meaningless; use hydro = 'rpy', a smaller delta or a wider V"

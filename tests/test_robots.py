@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import vswim
-from vswim.geometry import physical_radii
+from vswim.robots import physical_radii
 
 
 def test_v_robot_radii_follow_paper_eq_RRR():

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vswim.hydrodynamics import MODELS, resistance_matrix
+from vswim.hydro import MODELS, get
 
 POSITIONS = np.array([[0.0, 0.0], [0.4, 0.9], [0.5, -0.8]])
 RADII = np.array([1.4, 0.7, 0.9])  # drag radii R_nu, summing to 3
@@ -34,7 +34,9 @@ def test_paper_is_printed_eq_forces_stokes():
         RADII,
         lambda nu, mu: -delta * RADII[nu] * RADII[mu] * _pair_tensor(POSITIONS[mu] - POSITIONS[nu]),
     )
-    got = resistance_matrix("paper", jnp.asarray(POSITIONS), jnp.asarray(RADII), jnp.asarray(delta))
+    got = get("paper").resistance_matrix(
+        jnp.asarray(POSITIONS), jnp.asarray(RADII), jnp.asarray(delta)
+    )
     np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-16)
 
 
@@ -52,7 +54,9 @@ def test_oseen_mobility_is_point_force_flow_in_these_units():
 
     mobility = _blocks(1 / (6 * np.pi * eta * r_char * RADII), dimensional_mobility)
     expected = np.linalg.inv(mobility * force_unit / velocity_unit)
-    got = resistance_matrix("oseen", jnp.asarray(POSITIONS), jnp.asarray(RADII), jnp.asarray(delta))
+    got = get("oseen").resistance_matrix(
+        jnp.asarray(POSITIONS), jnp.asarray(RADII), jnp.asarray(delta)
+    )
     np.testing.assert_allclose(got, expected, rtol=1e-12)
 
 
@@ -70,20 +74,22 @@ def test_rpy_equal_spheres_is_rotne_prager_1969():
         return 3 * a / (4 * d) * (np.eye(2) + nn) + a**3 / (2 * d**3) * (np.eye(2) - 3 * nn)
 
     expected = np.linalg.inv(_blocks(np.ones(3), rp))
-    got = resistance_matrix("rpy", jnp.asarray(POSITIONS), jnp.asarray(radii), jnp.asarray(delta))
+    got = get("rpy").resistance_matrix(
+        jnp.asarray(POSITIONS), jnp.asarray(radii), jnp.asarray(delta)
+    )
     np.testing.assert_allclose(got, expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize("hydro", MODELS)
 def test_resistance_symmetric_positive_definite(hydro):
-    got = np.asarray(resistance_matrix(hydro, jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.2))
+    got = np.asarray(get(hydro).resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.2))
     np.testing.assert_allclose(got, got.T, atol=1e-14)
     assert np.linalg.eigvalsh(got).min() > 0
 
 
 def _gap(hydro_a, hydro_b, delta, scale=1.0):
-    ra = resistance_matrix(hydro_a, jnp.asarray(POSITIONS), jnp.asarray(RADII), delta * scale)
-    rb = resistance_matrix(hydro_b, jnp.asarray(POSITIONS), jnp.asarray(RADII), delta)
+    ra = get(hydro_a).resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), delta * scale)
+    rb = get(hydro_b).resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), delta)
     return float(np.max(np.abs(np.asarray(ra) - np.asarray(rb))))
 
 
@@ -104,4 +110,4 @@ def test_unknown_model_is_named():
     with pytest.raises(
         ValueError, match=r"hydro must be one of 'paper', 'oseen', 'rpy', got 'lamb'"
     ):
-        resistance_matrix("lamb", jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.1)
+        get("lamb").resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.1)

@@ -56,18 +56,20 @@ how much.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim import analytic
-from vswim._checks import as_float64, needs_x64, require_x64
+from vswim import hydro as hydro_models
+from vswim import robots
+from vswim._checks import ParameterError, as_float64, needs_x64, require_x64
 from vswim._pytree import pytree_dataclass, static_field
 from vswim.dynamics import SwimResult, is_dissipative, simulate
-from vswim.geometry import LinearRobot, VRobot
-from vswim.hydrodynamics import check_model
+from vswim.hydro import Model
+from vswim.objectives import kinds
+from vswim.robots import Robot
 from vswim.stroke import FourierStroke, harmonic_stroke
 
 __all__ = [
@@ -86,10 +88,13 @@ __all__ = [
     "random_parameters",
 ]
 
-OBJECTIVES: tuple[str, ...] = ("drift", "reverse", "efficiency")
+OBJECTIVES: tuple[str, ...] = kinds.names()
 STROKES: tuple[str, ...] = ("fixed", "phase", "harmonic", "fourier")
 BUDGETS: tuple[str, ...] = ("amplitude", "power")
-GEOMETRY: tuple[str, ...] = ("Phi", "rho")
+#: Every geometry parameter some registered robot can optimise (:attr:`Robot.geometry`).
+GEOMETRY: tuple[str, ...] = tuple(
+    dict.fromkeys(name for kind in robots.kinds() for name in robots.get(kind).geometry)
+)
 
 #: Newton steps on log(scale) that meet the power budget (quadratic convergence from the exact
 #: small-amplitude guess P ~ scale^2).
@@ -108,18 +113,20 @@ class Problem:
         budget_value: the L2 norm ``A`` of the coefficients (``"harmonic"``, or ``"fourier"``
             with ``budget = "amplitude"``) or the mean power ``P0`` (``budget = "power"``).
         Phi_bounds, rho_bounds: boxes for the optimised geometry, each shape ``(2,)``.
-        objective: one of :data:`OBJECTIVES`.
+        objective: one of :data:`OBJECTIVES` (:mod:`vswim.objectives.kinds`).
         stroke: one of :data:`STROKES`.
         budget: one of :data:`BUDGETS` (``"fourier"`` only; ``None`` otherwise).
-        geometry: the optimised geometry parameters, a tuple from :data:`GEOMETRY`.
+        geometry: the optimised geometry parameters, a tuple of names from the robot's
+            :attr:`~vswim.robots.Robot.geometry` (the V-robot's ``Phi`` and ``rho``).
         modes: number ``K`` of Fourier modes of a ``"fourier"`` stroke.
-        hydro: hydrodynamic model; samples: phases per period.
+        hydro: hydrodynamic model, a :class:`vswim.hydro.Model` or its name; samples: phases
+            per period.
         min_clearance: the gap ``c`` between sphere surfaces (units of ``L``) below which a
             barrier ``((c - g) / g)^2``, averaged over the samples, is added to the scaled loss;
             0 (the default) adds none (see the module docstring).
     """
 
-    robot: VRobot | LinearRobot
+    robot: Robot
     eps: jax.Array
     fixed_stroke: FourierStroke
     budget_value: jax.Array
@@ -130,7 +137,7 @@ class Problem:
     budget: str | None = static_field(default=None)
     geometry: tuple[str, ...] = static_field(default=())
     modes: int = static_field(default=1)
-    hydro: str = static_field(default="paper")
+    hydro: Model = "paper"  # type: ignore[assignment]
     samples: int = static_field(default=64)
     min_clearance: float = static_field(default=0.0)
 
@@ -138,37 +145,52 @@ class Problem:
         require_x64("vswim.objectives.Problem")
         _choice("objective", self.objective, OBJECTIVES)
         _choice("stroke", self.stroke, STROKES)
-        check_model(self.hydro)
+        object.__setattr__(self, "hydro", hydro_models.get(self.hydro))
         object.__setattr__(self, "geometry", tuple(self.geometry))
         for name in self.geometry:
             _choice("geometry entry", name, GEOMETRY)
         if len(set(self.geometry)) != len(self.geometry):
-            raise ValueError(f"geometry lists a parameter twice: {self.geometry}")
-        if self.geometry and not isinstance(self.robot, VRobot):
-            raise ValueError("geometry can be optimised for the V-robot only (Phi, rho)")
+            raise ParameterError("geometry", f"geometry lists a parameter twice: {self.geometry}")
+        for name in self.geometry:
+            if name not in type(self.robot).geometry:
+                owners = [cls for cls in map(robots.get, robots.kinds()) if name in cls.geometry]
+                raise ParameterError(
+                    "geometry",
+                    f"geometry can be optimised for the {' or '.join(c.title for c in owners)} "
+                    f"only ({', '.join(owners[0].geometry) if owners else name}), not for the "
+                    f"{self.robot.title}",
+                )
         if self.stroke == "fixed" and not self.geometry:
-            raise ValueError('stroke = "fixed" with no geometry to optimise leaves nothing free')
+            raise ParameterError(
+                "stroke", 'stroke = "fixed" with no geometry to optimise leaves nothing free'
+            )
         if self.stroke == "fourier":
             _choice("budget", self.budget, BUDGETS)
             if self.objective != "efficiency" and self.budget == "amplitude":
-                raise ValueError(
+                raise ParameterError(
+                    "budget",
                     f'objective = "{self.objective}" with a free Fourier stroke under an amplitude '
                     "budget is ill posed (running the loop k times per period multiplies the drift "
-                    'by k): use budget = "power"'
+                    'by k): use budget = "power"',
                 )
             if self.objective == "reverse":
-                raise ValueError(
+                raise ParameterError(
+                    "stroke",
                     'objective = "reverse" with a free Fourier stroke is the forward optimum run '
                     'backwards: use stroke = "phase", "harmonic" or "fixed" to find geometries '
-                    "that swim backwards with <l~ phi~_tau> > 0"
+                    "that swim backwards with <l~ phi~_tau> > 0",
                 )
         elif self.budget is not None:
-            raise ValueError(f'budget applies only to stroke = "fourier", not "{self.stroke}"')
+            raise ParameterError(
+                "budget", f'budget applies only to stroke = "fourier", not "{self.stroke}"'
+            )
         if not isinstance(self.modes, int) or self.modes < 1:
-            raise ValueError(f"modes must be an integer >= 1, got {self.modes!r}")
+            raise ParameterError("modes", f"modes must be an integer >= 1, got {self.modes!r}")
         c = self.min_clearance
         if isinstance(c, bool) or not (isinstance(c, (int, float)) and 0 <= c < 1):
-            raise ValueError(f"min_clearance must be a number in [0, 1) (units of L), got {c!r}")
+            raise ParameterError(
+                "min_clearance", f"min_clearance must be a number in [0, 1) (units of L), got {c!r}"
+            )
         object.__setattr__(self, "min_clearance", float(self.min_clearance))
         object.__setattr__(self, "eps", as_float64("eps", self.eps))
         object.__setattr__(self, "budget_value", as_float64("budget_value", self.budget_value))
@@ -176,26 +198,42 @@ class Problem:
             bounds = as_float64(name, getattr(self, name))
             lo, hi = np.asarray(bounds)
             if bounds.shape != (2,) or not lo < hi:
-                raise ValueError(f"{name} must be [low, high] with low < high, got {bounds}")
+                raise ParameterError(
+                    name, f"{name} must be [low, high] with low < high, got {bounds}"
+                )
             object.__setattr__(self, name, bounds)
         phi_lo, phi_hi = np.asarray(self.Phi_bounds)
         if "Phi" in self.geometry and not (phi_lo > 0.0 and phi_hi < math.pi):
-            raise ValueError(f"Phi_bounds must lie within (0, pi), got [{phi_lo}, {phi_hi}]")
+            raise ParameterError(
+                "Phi_bounds", f"Phi_bounds must lie within (0, pi), got [{phi_lo}, {phi_hi}]"
+            )
         if "rho" in self.geometry and not np.asarray(self.rho_bounds)[0] > 0.0:
-            raise ValueError(f"rho_bounds must be positive, got {np.asarray(self.rho_bounds)}")
+            raise ParameterError(
+                "rho_bounds", f"rho_bounds must be positive, got {np.asarray(self.rho_bounds)}"
+            )
         if float(self.budget_value) <= 0.0 and self.stroke in ("harmonic", "fourier"):
-            raise ValueError(f"budget_value must be > 0, got {float(self.budget_value)}")
+            raise ParameterError(
+                "budget_value", f"budget_value must be > 0, got {float(self.budget_value)}"
+            )
 
     @property
     def scale(self) -> jax.Array:
-        """The natural unit of the objective: ``eps^2 delta`` (drift) or ``eps^2 delta^2``."""
-        unit = self.eps**2 * self.robot.delta
-        return unit * self.robot.delta if self.objective == "efficiency" else unit
+        """The natural unit of the objective (:meth:`Objective.scale`): ``eps^2 delta``
+        (drift) or ``eps^2 delta^2`` (efficiency)."""
+        return kinds.get(self.objective).scale(self.eps, self.robot.delta)
+
+    @property
+    def kind(self) -> kinds.Objective:
+        """The :class:`~vswim.objectives.kinds.Objective` optimised."""
+        return kinds.get(self.objective)
 
 
 def _choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+        raise ParameterError(
+            name.split()[0],
+            f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}",
+        )
 
 
 @needs_x64
@@ -216,15 +254,18 @@ def _logit_between(x: jax.Array, bounds: jax.Array) -> jax.Array:
     return jnp.log(t) - jnp.log1p(-t)
 
 
-def _robot(problem: Problem, params: dict[str, jax.Array]) -> VRobot | LinearRobot:
+def _robot(problem: Problem, params: dict[str, jax.Array]) -> Robot:
     robot = problem.robot
     if not problem.geometry:
         return robot
-    Phi = _between(params["Phi"], problem.Phi_bounds) if "Phi" in params else robot.Phi
-    rho = robot.rho
-    if "rho" in params:
-        rho = jnp.exp(_between(params["rho"], jnp.log(problem.rho_bounds)))
-    return VRobot(Phi=Phi, rho=rho, delta=robot.delta)
+    values = {}
+    for name in problem.geometry:
+        bounds = getattr(problem, f"{name}_bounds")
+        if type(robot).geometry[name] == "log":
+            values[name] = jnp.exp(_between(params[name], jnp.log(bounds)))
+        else:
+            values[name] = _between(params[name], bounds)
+    return robot.with_geometry(**values)
 
 
 def _harmonic(theta: jax.Array, a_first: jax.Array, a_second: jax.Array) -> FourierStroke:
@@ -278,9 +319,7 @@ def _power_scale(problem: Problem, robot, unit: FourierStroke) -> jax.Array:
     return jnp.exp(log_s - (log_power(robot, unit, problem.eps, log_s) - target) / slope)
 
 
-def decode(
-    problem: Problem, params: dict[str, jax.Array]
-) -> tuple[VRobot | LinearRobot, FourierStroke]:
+def decode(problem: Problem, params: dict[str, jax.Array]) -> tuple[Robot, FourierStroke]:
     """The robot and stroke that unconstrained ``params`` stand for.
 
     ``params`` holds (as applicable): ``"theta"`` with ``theta = pi * sigmoid(theta)``,
@@ -340,17 +379,12 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
     res: SwimResult = simulate(
         robot, stroke, eps=problem.eps, hydro=problem.hydro, samples=problem.samples
     )
-    value = {"drift": res.drift, "reverse": res.drift, "efficiency": res.efficiency}[
-        problem.objective
-    ]
-    sign = 1.0 if problem.objective == "reverse" else -1.0
-    scaled = sign * value / problem.scale
+    objective = problem.kind
+    value = getattr(res, objective.quantity)
+    scaled = -objective.sign * value / problem.scale
     clearance = jnp.min(res.clearance)
     min_arm = jnp.min(res.arm_lengths)
-    angle_margin = jnp.asarray(0.5 * jnp.pi)
-    if isinstance(robot, VRobot):
-        phi = res.shape[:, 1]
-        angle_margin = jnp.min(jnp.minimum(phi, jnp.pi - phi))
+    angle_margin = robot.angle_margin(res.shape)
     if problem.min_clearance > 0:
         scaled = scaled + _clearance_barrier(res.clearance, problem.min_clearance)
     dissipative = is_dissipative(res)
@@ -407,20 +441,24 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
         cos[:, :k], sin[:, :k] = c[:, :k], s[:, :k]
         z = np.concatenate([cos.ravel(), sin.ravel()])
         if not np.any(z):
-            raise ValueError("the initial stroke has all coefficients zero: it has no direction")
+            raise ParameterError(
+                "stroke_coefficients",
+                "the initial stroke has all coefficients zero: it has no direction",
+            )
         params["coefficients"] = jnp.asarray(z)
     robot = problem.robot
-    for name, bounds in (("Phi", problem.Phi_bounds), ("rho", problem.rho_bounds)):
-        if name in problem.geometry:
-            value = float(getattr(robot, name))
-            lo, hi = (float(b) for b in bounds)
-            if not lo < value < hi:
-                raise ValueError(
-                    f"the robot's {name} = {value} lies outside {name}_bounds [{lo}, {hi}]"
-                )
-            if name == "rho":
-                value, bounds = np.log(value), jnp.log(bounds)
-            params[name] = _logit_between(jnp.asarray(value), bounds)
+    for name in problem.geometry:
+        bounds = getattr(problem, f"{name}_bounds")
+        value = float(getattr(robot, name))
+        lo, hi = (float(b) for b in bounds)
+        if not lo < value < hi:
+            raise ParameterError(
+                f"{name}_bounds",
+                f"the robot's {name} = {value} lies outside {name}_bounds [{lo}, {hi}]",
+            )
+        if type(robot).geometry[name] == "log":
+            value, bounds = np.log(value), jnp.log(bounds)
+        params[name] = _logit_between(jnp.asarray(value), bounds)
     return params
 
 
@@ -453,56 +491,14 @@ def random_parameters(problem: Problem, key: jax.Array, starts: int) -> dict[str
     return params
 
 
-def asymptotic_reference(problem: Problem, robot: VRobot | LinearRobot) -> dict | None:
+def asymptotic_reference(problem: Problem, robot: Robot) -> dict[str, Any] | None:
     """The small-amplitude optimum of ``problem`` at ``robot``'s geometry, where one is known.
 
     Returns ``None`` or a dict with ``"value"`` (the objective, unscaled, comparable with
     :attr:`Evaluation.value`), ``"formula"`` and, where the optimal stroke is known, ``"theta"``
     (phase lag of mode 1) and ``"beta"`` (amplitude split). Leading order in ``eps`` and
-    ``delta``, from :mod:`vswim.analytic`; the geometry is taken as given (for co-design, pass
-    the optimised robot: the reference is then the best stroke at that geometry).
+    ``delta``, from the robot's :meth:`~vswim.robots.Robot.small_amplitude_optimum`; the
+    geometry is taken as given (for co-design, pass the optimised robot: the reference is then
+    the best stroke at that geometry).
     """
-    eps, hydro, kind = float(problem.eps), problem.hydro, problem.objective
-    delta = float(robot.delta)
-    if isinstance(robot, LinearRobot):
-        if problem.stroke == "phase" and kind == "drift":
-            value = analytic.linear_drift(
-                robot.radii, delta, eps, harmonic_stroke(np.pi / 2), hydro
-            )
-            formula = "V = (7/4) R1 R2 R3 / (sum R)^2 eps^2 delta at theta = pi/2"
-            return _reference(value, formula, theta=np.pi / 2)
-        return None
-    Phi, rho = float(robot.Phi), float(robot.rho)
-    amplitude = float(problem.budget_value)
-    free_split = problem.stroke == "harmonic" or (
-        problem.stroke == "fourier" and problem.budget == "amplitude"
-    )
-    if problem.stroke == "phase" and kind in ("drift", "reverse"):
-        value = analytic.harmonic_drift(Phi, rho, delta, eps, np.pi / 2, hydro)
-        formula = "V = eps^2 delta U(Phi, rho) at theta = pi/2 (paper eq. VV)"
-        return _reference(value, formula, theta=np.pi / 2)
-    if problem.stroke == "phase":
-        theta, value = analytic.best_phase_efficiency(Phi, rho, delta, eps, hydro)
-        formula = "E = eps^2 delta^2 sin^2(theta) U^2 (1 + 2 rho)^2 / (2 rho W) at the best theta"
-        return _reference(value, formula, theta=theta)
-    if problem.stroke == "harmonic" and kind in ("drift", "reverse"):
-        value = analytic.harmonic_drift(Phi, rho, delta, eps, np.pi / 2, hydro) * amplitude**2 / 2
-        formula = "V = eps^2 delta U(Phi, rho) A^2 / 2 at theta = pi/2, beta = pi/4"
-        return _reference(value, formula, theta=np.pi / 2, beta=np.pi / 4)
-    if free_split and kind == "efficiency":
-        theta, beta, value = analytic.best_split_efficiency(Phi, rho, delta, eps, amplitude, hydro)
-        _, equal = analytic.best_phase_efficiency(Phi, rho, delta, eps, hydro)
-        formula = "max over theta, beta of 3 V^2 / P (eqs. V, P4) at coefficient norm A"
-        # the paper's equal unit amplitudes, rescaled to the same norm (E ~ A^2)
-        equal_split = float(equal) * amplitude**2 / 2.0
-        return _reference(value, formula, theta=theta, beta=beta, equal_split_value=equal_split)
-    if problem.stroke == "fourier" and problem.budget == "power":
-        v = float(analytic.max_drift_at_power(Phi, rho, delta, amplitude, hydro))
-        if kind == "drift":
-            return _reference(v, "V = 2 delta |U| P0 lambda_max(Q^-1 J) (eqs. V, P4)")
-        return _reference(3.0 * v**2 / amplitude, "E = 3 V^2 / P0, V = 2 delta |U| P0 lambda_max")
-    return None
-
-
-def _reference(value, formula: str, **stroke: float) -> dict:
-    return {"value": float(value), "formula": formula} | {k: float(v) for k, v in stroke.items()}
+    return robot.small_amplitude_optimum(problem)

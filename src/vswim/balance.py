@@ -1,0 +1,112 @@
+"""The instantaneous force and torque balance of a planar body of spheres.
+
+At zero Reynolds number and with massless spheres and arms the dynamics is instantaneous and
+linear. In the body frame the sphere velocities are ``v = T w + J dq/dtau`` with
+``w = (U_x, U_y, Omega)``, ``T`` the rigid-body modes (two translations and a rotation about
+the body origin) and ``J = db/dq``; with friction ``F = -R v`` the balance is
+
+    T^T F = 0                      (no net force nor torque)
+    lambda = -J^T F                (multipliers of the shape constraints)
+    P = -F . v = lambda . dq/dtau  (power delivered by the arms)
+
+solved here for any robot from its ``2n x 2n`` model matrix; a robot may bring a faster solve
+of its own (:meth:`vswim.robots.Robot.instantaneous`). Units as in docs/model.md §1.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from vswim import hydro as hydro_models
+from vswim._checks import needs_x64
+from vswim._linalg import smallest_pivot, solve_small
+from vswim.hydro import ModelLike
+
+if TYPE_CHECKING:
+    from vswim.robots import Robot
+
+__all__ = ["Instant", "instantaneous", "instantaneous_general", "rigid_modes"]
+
+
+class Instant(NamedTuple):
+    """Solution of the instantaneous force and torque balance at one shape.
+
+    Attributes:
+        body_velocity: ``w = (U_x, U_y, Omega)`` of the body origin, in the body frame.
+        velocities: sphere velocities ``v_nu``, shape ``(n, 2)``.
+        forces: hydrodynamic friction forces ``F_nu`` on the spheres, shape ``(n, 2)``.
+        multipliers: ``lambda = -J^T F``, one per shape coordinate (V-robot: ``(f, g)``).
+        power: ``-sum_nu F_nu . v_nu``, the rate of work of the arms on the fluid.
+        drag: the force that drags the frozen shape rigidly along ``x`` at unit speed,
+            ``e_x . T^T R T e_x``; positive for any dissipative model.
+        definiteness: the smallest pivot of the elimination of the model matrix restricted to
+            the motions the robot can make (:func:`vswim._linalg.smallest_pivot`; the V-robot's
+            mirror-symmetric motions, the linear robot's axial ones, any motion otherwise):
+            positive exactly when the model dissipates power for every such motion.
+    """
+
+    body_velocity: jax.Array
+    velocities: jax.Array
+    forces: jax.Array
+    multipliers: jax.Array
+    power: jax.Array
+    drag: jax.Array
+    definiteness: jax.Array
+
+
+def rigid_modes(b: jax.Array) -> jax.Array:
+    """Sphere velocities of unit ``U_x``, ``U_y`` and ``Omega`` (about the origin), ``(2n, 3)``."""
+    ones, zeros = jnp.ones(b.shape[0]), jnp.zeros(b.shape[0])
+    ux = jnp.stack([ones, zeros], axis=1).reshape(-1)
+    uy = jnp.stack([zeros, ones], axis=1).reshape(-1)
+    omega = jnp.stack([-b[:, 1], b[:, 0]], axis=1).reshape(-1)
+    return jnp.stack([ux, uy, omega], axis=1)
+
+
+@needs_x64
+def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: ModelLike) -> Instant:
+    """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
+
+    A robot with a faster solve of its own (:meth:`vswim.robots.Robot.instantaneous`: the
+    V-robot's mirror-symmetric closed form, the linear robot's axial system) takes it; any other
+    robot the general solve :func:`instantaneous_general`. Both give the same numbers.
+    """
+    model = hydro_models.get(hydro)
+    fast = robot.instantaneous(q, q_rate, model)
+    return fast if fast is not None else instantaneous_general(robot, q, q_rate, model)
+
+
+def instantaneous_general(
+    robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: ModelLike
+) -> Instant:
+    """Force- and torque-free motion of any planar robot from the full ``2n x 2n`` model matrix.
+
+    Solves ``T^T R (T w + v_shape) = 0`` for ``w = (U_x, U_y, Omega)``, with ``R`` the model's
+    resistance, or the inverse of its mobility (:mod:`vswim.hydro`).
+    """
+    model = hydro_models.get(hydro)
+    b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
+    matrix = model.coupling_matrix(b, robot.drag_radii(), robot.delta)
+    modes = rigid_modes(b)
+    v_shape = v_shape.reshape(-1)
+    # R [T | v_shape]: a product for the paper's resistance, a solve for a mobility
+    rhs = jnp.concatenate([modes, v_shape[:, None]], axis=1)
+    r_rhs = model.apply(matrix, rhs)
+    balance = modes.T @ r_rhs  # T^T R [T | v_shape]
+    w = solve_small(balance[:, :3], -balance[:, 3:])[:, 0]
+    forces = -(r_rhs[:, :3] @ w + r_rhs[:, 3])
+    v = modes @ w + v_shape
+    _, pullback = jax.vjp(robot.body_positions, q)
+    (j_t_f,) = pullback(forces.reshape(b.shape))
+    return Instant(
+        body_velocity=w,
+        velocities=v.reshape(b.shape),
+        forces=forces.reshape(b.shape),
+        multipliers=-j_t_f,
+        power=-(forces @ v),
+        drag=balance[0, 0],
+        definiteness=smallest_pivot(matrix),
+    )

@@ -1,0 +1,106 @@
+"""Objective kinds: what a run optimises, in which direction, and in which natural unit.
+
+An :class:`Objective` names a period mean of :class:`vswim.SwimResult` (``drift`` ``V`` or
+``efficiency`` ``E``), the direction it is optimised in, and the unit that makes it of order
+one, ``eps^2 delta^p`` (the paper's natural units: ``V / (eps^2 delta)``,
+``E / (eps^2 delta^2)``). The run, the sweep, the printed summary and the figures read their
+labels here. A new objective is one :func:`register` call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+
+from vswim._checks import ParameterError
+
+__all__ = ["Objective", "get", "names", "register"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """One objective kind.
+
+    Attributes:
+        name: its name in ``Problem.objective`` and a config's ``[objective] kind``.
+        quantity: the :class:`vswim.SwimResult` field it is made of (``"drift"``, ...).
+        sign: ``+1`` to maximise the quantity, ``-1`` to minimise it; the loss minimised is
+            ``-sign * quantity / unit``.
+        delta_power: ``p`` of the natural unit ``eps^2 delta^p``.
+        symbol: the quantity's symbol (``"V"``), and ``mathtext`` the same for figures.
+        unit: the natural unit in ASCII (``"eps^2 delta"``).
+        description: what is optimised, in a few words.
+    """
+
+    name: str
+    quantity: str
+    sign: float
+    delta_power: int
+    symbol: str
+    mathtext: str
+    unit: str
+    description: str
+
+    def scale(self, eps: jax.Array, delta: jax.Array) -> jax.Array:
+        """The natural unit ``eps^2 delta^p``."""
+        unit = eps**2 * delta
+        for _ in range(self.delta_power - 1):
+            unit = unit * delta
+        return unit
+
+    @property
+    def label(self) -> str:
+        """The scaled quantity in ASCII: ``V / (eps^2 delta)``."""
+        return f"{self.symbol} / ({self.unit})"
+
+    @property
+    def mathtext_label(self) -> str:
+        """The scaled quantity in mathtext: ``$V / (\\varepsilon^2\\delta)$``."""
+        unit = r"\varepsilon^2\delta" + ("" if self.delta_power == 1 else f"^{self.delta_power}")
+        return f"${self.mathtext} / ({unit})$"
+
+    def from_loss(self, loss: jax.Array) -> jax.Array:
+        """The scaled quantity ``quantity / unit`` from the loss ``-sign * quantity / unit``."""
+        return -self.sign * loss
+
+
+_REGISTRY: dict[str, Objective] = {}
+
+
+def register(objective: Objective) -> Objective:
+    """Make ``objective`` known by its name."""
+    if objective.name in _REGISTRY:
+        raise ValueError(f"an objective named {objective.name!r} is registered already")
+    _REGISTRY[objective.name] = objective
+    return objective
+
+
+def names() -> tuple[str, ...]:
+    """The registered objective names, in the order they were registered."""
+    return tuple(_REGISTRY)
+
+
+def get(name: str) -> Objective:
+    """The objective called ``name``.
+
+    Raises:
+        ParameterError: (parameter ``"objective"``) no objective of that name.
+    """
+    if name not in _REGISTRY:
+        raise ParameterError(
+            "objective",
+            f"objective must be one of {', '.join(map(repr, _REGISTRY))}, got {name!r}",
+        )
+    return _REGISTRY[name]
+
+
+DRIFT = register(Objective("drift", "drift", 1.0, 1, "V", "V", "eps^2 delta", "fastest drift"))
+REVERSE = register(
+    Objective("reverse", "drift", -1.0, 1, "V", "V", "eps^2 delta", "fastest backward drift")
+)
+EFFICIENCY = register(
+    Objective(
+        "efficiency", "efficiency", 1.0, 2, "E", "E", "eps^2 delta^2", "Lighthill efficiency"
+    )
+)

@@ -1,0 +1,21 @@
+"""Robots: spheres and arms in a plane, their shapes and how they read and write themselves.
+
+Each robot is a :class:`Robot` (a small pytree of its float parameters) registered under a
+``kind``, the value of a config's ``[robot] kind``: ``"v"`` the seed paper's V-robot,
+``"linear"`` the linear three-sphere robot. A new robot is one module here with a registered
+subclass of :class:`Robot`, imported below.
+"""
+
+# isort: off
+# registration order is the order in which the kinds are listed
+from vswim.robots import v as v
+from vswim.robots import linear as linear
+
+# isort: on
+from vswim.robots.base import Robot as Robot
+from vswim.robots.base import get as get
+from vswim.robots.base import kinds as kinds
+from vswim.robots.base import physical_radii as physical_radii
+from vswim.robots.base import register as register
+from vswim.robots.linear import LinearRobot as LinearRobot
+from vswim.robots.v import VRobot as VRobot

@@ -1,0 +1,216 @@
+"""What a robot is: spheres in a plane whose body-frame positions are functions of a shape.
+
+A robot is a small immutable pytree of float parameters (:func:`vswim._pytree.pytree_dataclass`)
+implementing :class:`Robot`. It knows
+
+* its dimensionless drag radii ``R_nu`` (Stokes drag ``6 pi eta R_char R_nu``, so the
+  single-sphere friction is ``-R_nu v`` in the units of docs/model.md §1);
+* its physical radii ``a_nu = (2 delta / 3) R_nu`` in units of the mean arm length ``L``;
+* its reference shape ``q0`` and the body-frame positions ``b_nu(q)`` of the sphere centres for
+  a shape ``q``, with sphere 0 at the body origin and the body axis along ``x``;
+* its arms, and how it reads itself from a config's ``[robot]`` table and writes itself back;
+* optionally a fast solve of its force balance (a symmetry the general solve does not use),
+  its leading-order drift and small-amplitude optima, and a feasibility margin of its angles.
+
+Nothing outside a robot's own module asks which robot it holds: a new robot is one module with
+a subclass of :class:`Robot` decorated with :func:`register` (and imported by
+:mod:`vswim.robots`). Units: lengths in ``L``; ``delta = 3 R_char / (2 L)``.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from vswim._checks import ParameterError
+
+if TYPE_CHECKING:
+    from vswim.balance import Instant
+    from vswim.hydro import Model
+    from vswim.objectives import Problem
+    from vswim.stroke import FourierStroke
+
+__all__ = ["Robot", "get", "kinds", "physical_radii", "register"]
+
+
+class Robot(abc.ABC):
+    """A planar robot of spheres and arms (see the module docstring).
+
+    Class attributes:
+        kind: the name of the robot in a config's ``[robot] kind``.
+        title: how the robot is called in text (``"V-robot"``).
+        shape_names: ASCII names of the shape coordinates ``q`` (``("l", "phi")``); the rows
+            of a :class:`~vswim.FourierStroke` for this robot, in this order.
+        shape_labels: the same in matplotlib mathtext, for figures.
+        shape_units: the unit of each shape coordinate, in mathtext (``$L$``, ``rad``).
+        arm_pairs: the spheres each arm joins.
+        sphere_roles: names of particular spheres (``{0: "apex"}``), for figures.
+        geometry: the parameters that may be optimised with the stroke, each with the scale of
+            its box (``"linear"`` or ``"log"``).
+    """
+
+    kind: ClassVar[str]
+    title: ClassVar[str]
+    shape_names: ClassVar[tuple[str, ...]]
+    shape_labels: ClassVar[tuple[str, ...]]
+    shape_units: ClassVar[tuple[str, ...]]
+    arm_pairs: ClassVar[tuple[tuple[int, int], ...]]
+    sphere_roles: ClassVar[Mapping[int, str]] = {}
+    geometry: ClassVar[Mapping[str, str]] = {}
+
+    delta: jax.Array
+
+    # ---- geometry -------------------------------------------------------------------------
+
+    @abc.abstractmethod
+    def drag_radii(self) -> jax.Array:
+        """Dimensionless drag radii ``R_nu``, shape ``(n,)``, summing to 3."""
+
+    @abc.abstractmethod
+    def reference_shape(self) -> jax.Array:
+        """Mean shape ``q0``, shape ``(m,)``, about which the stroke oscillates."""
+
+    @abc.abstractmethod
+    def body_positions(self, q: jax.Array) -> jax.Array:
+        """Sphere centres in the body frame for shape ``q`` (shape ``(m,)``), shape ``(n, 2)``."""
+
+    @abc.abstractmethod
+    def arm_lengths(self, q: jax.Array) -> jax.Array:
+        """Lengths of the arms for shape ``q``; each must stay positive."""
+
+    def physical_radii(self) -> jax.Array:
+        """Sphere radii ``a_nu = (2 delta / 3) R_nu`` in units of ``L``, shape ``(n,)``."""
+        return (2.0 * self.delta / 3.0) * self.drag_radii()
+
+    def angle_margin(self, q: jax.Array) -> jax.Array:
+        """The smallest distance of a joint angle from the ends of its range over the shapes
+        ``q`` (shape ``(N, m)``); positive where every angle is admissible. ``pi / 2`` for a
+        robot without angles."""
+        del q
+        return jnp.asarray(0.5 * jnp.pi)
+
+    # ---- dynamics -------------------------------------------------------------------------
+
+    def instantaneous(self, q: jax.Array, q_rate: jax.Array, model: Model) -> Instant | None:
+        """A faster solve of the force- and torque-free motion at shape ``q``, rate
+        ``q_rate`` (see :func:`vswim.dynamics.instantaneous`), or ``None`` to use the general
+        ``2n x 2n`` solve. It must give the same numbers as the general solve."""
+        del q, q_rate, model
+        return None
+
+    def asymptotic_drift(
+        self, eps: jax.Array, stroke: FourierStroke, model: Model
+    ) -> jax.Array | None:
+        """The drift at leading order in ``eps`` and ``delta`` (units ``L omega``), where a
+        closed form is known; ``None`` otherwise."""
+        del eps, stroke, model
+        return None
+
+    def asymptotic_drift_formula(self, model: Model) -> str:
+        """The formula :meth:`asymptotic_drift` evaluates, in one line of ASCII."""
+        del model
+        return ""
+
+    def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
+        """The small-amplitude optimum of ``problem`` at this robot's geometry, where one is
+        known (see :func:`vswim.objectives.asymptotic_reference`); ``None`` otherwise."""
+        del problem
+        return None
+
+    # ---- parameters and configs -----------------------------------------------------------
+
+    def with_geometry(self, **values: jax.Array) -> Robot:
+        """This robot with some of its :attr:`geometry` parameters replaced (traceable)."""
+        for name in values:
+            if name not in self.geometry:
+                raise ParameterError(
+                    "geometry",
+                    f"the {self.title} has no geometry parameter {name!r}"
+                    + (f" (it has {', '.join(self.geometry)})" if self.geometry else ""),
+                )
+        return self.replace(**values)
+
+    def replace(self, **values: Any) -> Robot:
+        """This robot with some of its parameters replaced (through the constructor, so
+        concrete values are checked; traced values pass through)."""
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        return type(self)(**(fields | values))
+
+    @classmethod
+    @abc.abstractmethod
+    def config_defaults(cls) -> dict[str, Any]:
+        """The keys of this robot's ``[robot]`` table (besides ``kind``) with their defaults,
+        in the order :meth:`to_config` writes them. A float default takes a number, a tuple
+        default an array of numbers."""
+
+    @classmethod
+    def from_config(cls, values: Mapping[str, Any]) -> Robot:
+        """The robot a ``[robot]`` table describes (keys of :meth:`config_defaults`; missing
+        keys take their defaults). Ranges are checked by the constructor, whose errors name
+        the parameter (:class:`vswim._checks.ParameterError`)."""
+        args = cls.config_defaults() | dict(values)
+        return cls(**{k: (np.array(v, dtype=float) if isinstance(v, (tuple, list)) else v)
+                      for k, v in args.items()})  # fmt: skip
+
+    def to_config(self) -> dict[str, Any]:
+        """The ``[robot]`` table of this robot, ``kind`` first, values as plain floats."""
+        out: dict[str, Any] = {"kind": self.kind}
+        for name in self.config_defaults():
+            value = np.asarray(getattr(self, name))
+            out[name] = value.tolist() if value.ndim else float(value)
+        return out
+
+    def concrete(self) -> Robot:
+        """This robot with plain float64 values (a decoded optimum, as result.json holds it)."""
+        values = {}
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = np.asarray(getattr(self, f.name), dtype=float)
+            values[f.name] = value if value.ndim else float(value)
+        return type(self)(**values)
+
+    @abc.abstractmethod
+    def describe(self, symbols: Mapping[str, str]) -> str:
+        """One line naming the robot and its parameters, with the symbols in ``symbols``
+        (``"Phi"``, ``"rho"``, ``"delta"``, ... to ASCII or mathtext)."""
+
+
+def physical_radii(robot: Robot) -> jax.Array:
+    """Sphere radii ``a_nu = (2 delta / 3) R_nu`` in units of ``L``, shape ``(n,)``."""
+    return robot.physical_radii()
+
+
+R = TypeVar("R", bound=type[Robot])
+
+_REGISTRY: dict[str, type[Robot]] = {}
+
+
+def register(cls: R) -> R:
+    """Class decorator: ``[robot] kind = cls.kind`` builds a ``cls``."""
+    if cls.kind in _REGISTRY:
+        raise ValueError(f"a robot of kind {cls.kind!r} is registered already")
+    _REGISTRY[cls.kind] = cls
+    return cls
+
+
+def kinds() -> tuple[str, ...]:
+    """The registered robot kinds, in the order they were registered."""
+    return tuple(_REGISTRY)
+
+
+def get(kind: str) -> type[Robot]:
+    """The robot class of ``kind``.
+
+    Raises:
+        ParameterError: (parameter ``"kind"``) no robot of that kind is registered.
+    """
+    if kind not in _REGISTRY:
+        raise ParameterError(
+            "kind", f"robot kind must be one of {', '.join(map(repr, _REGISTRY))}, got {kind!r}"
+        )
+    return _REGISTRY[kind]
