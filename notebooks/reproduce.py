@@ -14,7 +14,7 @@
 # %% [markdown]
 # # The paper's claims, recomputed
 #
-# Every numeric claim of the seed paper (DESIGN.md §3) against vswim's closed forms and its
+# Every numeric claim of the seed paper (docs/model.md §3) against vswim's closed forms and its
 # simulation of the paper's printed model at `eps = delta = 1e-3`, and the comparison with the
 # linear three-sphere robot redone under one model at a time. `vswim reproduce` writes the same
 # tables, with figures, to `docs/reproduction.md`.
@@ -24,7 +24,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)  # vswim computes in float64 only
 
-from vswim.reproduce import PAPER_LINEAR, claims, robot_comparison  # noqa: E402
+from vswim.paper.claims import PAPER_LINEAR, claims, robot_comparison  # noqa: E402
 
 # %% [markdown]
 # ## The claims

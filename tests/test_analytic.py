@@ -28,7 +28,7 @@ def test_max_drift_rho_is_root_of_quadratic_and_value_published():
     assert rho**2 + 7 * rho - 2 == pytest.approx(0.0, abs=1e-14)
     dU = jax.grad(lambda r: analytic.U(np.pi / 2, r))(rho)
     assert abs(float(dU)) < 1e-12
-    assert float(analytic.U(np.pi / 2, rho)) == pytest.approx(0.4735, abs=5e-5)  # DESIGN.md §3
+    assert float(analytic.U(np.pi / 2, rho)) == pytest.approx(0.4735, abs=5e-5)  # docs/model.md §3
     grid = np.linspace(0.01, 3, 3001)
     assert float(jnp.max(analytic.U(np.pi / 2, grid))) <= float(analytic.U(np.pi / 2, rho)) + 1e-15
 
@@ -37,7 +37,7 @@ def test_reverse_swimming_minimum_published():
     Phi, rho = np.meshgrid(np.linspace(0.5, 0.9, 401), np.linspace(1.2, 2.2, 401))
     u = np.asarray(analytic.U(Phi, rho))
     j = np.unravel_index(np.argmin(u), u.shape)
-    assert u[j] == pytest.approx(-0.2607, abs=5e-4)  # DESIGN.md §4: -0.2607
+    assert u[j] == pytest.approx(-0.2607, abs=5e-4)  # docs/model.md §3: -0.2607
     assert Phi[j] == pytest.approx(0.69, abs=0.01)
     assert rho[j] == pytest.approx(1.65, abs=0.02)
 

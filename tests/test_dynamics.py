@@ -82,7 +82,7 @@ def test_efficiency_is_sum_of_radii_times_v2_over_p():
     e_small = vswim.simulate(
         vswim.VRobot(np.pi / 2, 0.154, 1e-3), vswim.harmonic_stroke(np.pi / 2), eps=1e-3, samples=32
     ).efficiency
-    assert float(e_small) / 1e-12 == pytest.approx(0.885, abs=5e-3)  # DESIGN.md §3
+    assert float(e_small) / 1e-12 == pytest.approx(0.885, abs=5e-3)  # docs/model.md §3
 
 
 # --- hydrodynamic models -----------------------------------------------------------------------

@@ -136,7 +136,7 @@ def test_references_agree_with_the_closed_forms():
     ref = asymptotic_reference(
         problem(objective="efficiency"), vswim.VRobot(np.pi / 2, 0.154, 0.01)
     )
-    assert ref["value"] / (0.05**2 * 1e-4) == pytest.approx(0.885, abs=5e-4)  # DESIGN.md §3
+    assert ref["value"] / (0.05**2 * 1e-4) == pytest.approx(0.885, abs=5e-4)  # docs/model.md §3
     assert asymptotic_reference(problem(hydro="oseen"), ROBOT)["value"] == pytest.approx(
         expected / 2
     )

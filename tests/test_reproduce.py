@@ -11,15 +11,15 @@ from pathlib import Path
 
 import pytest
 
-from vswim import report
+from vswim.paper import report
 from vswim.cli import main
-from vswim.reproduce import PAPER_LINEAR
+from vswim.paper.claims import PAPER_LINEAR
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "docs" / report.REPORT
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
-#: Every value DESIGN.md section 3 quotes from the paper.
+#: Every value docs/model.md §3 quotes from the paper.
 PAPER_VALUES = ("0.47", "0.27", "-0.26", "0.69", "1.65", "0.19", "0.13", "0.43", "-0.24", "2.10",
                 "0.28", "-0.23", "0.68", "0.40", "-0.18", "0.89", "0.15")  # fmt: skip
 

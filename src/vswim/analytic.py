@@ -1,7 +1,7 @@
 """Closed-form small-amplitude results: the seed paper's formulas and the linear robot's.
 
 All leading order in ``eps`` (stroke amplitude) and ``delta`` (sphere size), in the units of
-DESIGN.md §1. The paper's formulas hold for its printed coupling (model ``paper``); the physical
+docs/model.md §1. The paper's formulas hold for its printed coupling (model ``paper``); the physical
 Oseen coupling is half as strong, so at leading order the ``oseen`` and ``rpy`` drifts are half
 of these (``coupling(hydro)``). Powers are zeroth order in ``delta`` and so the same for every
 model.

@@ -13,7 +13,6 @@ forces in ``6 pi eta R_char L omega`` (docs/model.md §1).
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import operator
 from typing import NamedTuple
@@ -260,23 +259,28 @@ def simulate(
     try:
         samples = operator.index(samples)
     except TypeError:
-        raise TypeError(f"samples must be an integer, got {samples!r}") from None
+        raise ParameterTypeError(
+            "samples", f"samples must be an integer, got {samples!r}"
+        ) from None
     if samples < 2 * stroke.modes + 1:
-        raise ValueError(
+        raise ParameterError(
+            "samples",
             f"samples must be at least 2 K + 1 = {2 * stroke.modes + 1} to resolve a stroke of "
-            f"K = {stroke.modes} modes, got {samples}"
+            f"K = {stroke.modes} modes, got {samples}",
         )
-    for field in dataclasses.fields(robot):
-        name, value = field.name, getattr(robot, field.name)
-        if is_concrete(value) and jnp.ndim(value) != (1 if name == "radii" else 0):
-            raise ValueError(
+    for name, value in robot.parameters().items():
+        if is_concrete(value) and jnp.ndim(value) != robot.parameter_ndim.get(name, 0):
+            raise ParameterError(
+                name,
                 f"robot.{name} must be a single value, got shape {jnp.shape(value)}; to simulate "
-                "a batch of robots, jax.vmap over them"
+                "a batch of robots, jax.vmap over them",
             )
     eps = as_float64("eps", eps)
     check_range("eps", eps, low=0.0, low_open=False)
     if eps.shape != ():
-        raise ValueError(f"eps must be a scalar, got shape {eps.shape}; vmap over it instead")
+        raise ParameterError(
+            "eps", f"eps must be a scalar, got shape {eps.shape}; vmap over it instead"
+        )
     result = _simulate_jit(robot, stroke, eps, model, samples=samples)
     leaves = jax.tree_util.tree_leaves((robot, stroke, eps, model))
     if all(is_concrete(x) for x in leaves):
@@ -305,10 +309,10 @@ def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
         )
     clearance = np.asarray(result.clearance)
     if np.any(clearance <= 0):
-        j = int(np.argmin(clearance))
+        k = int(np.argmin(clearance))
         raise StrokeInfeasibleError(
-            f"the stroke makes spheres overlap (gap {clearance[j]:.4g} L between surfaces) at "
-            f"tau = {float(result.tau[j]):.4g}; sphere centres must stay farther apart than the "
+            f"the stroke makes spheres overlap (gap {clearance[k]:.4g} L between surfaces) at "
+            f"tau = {float(result.tau[k]):.4g}; sphere centres must stay farther apart than the "
             "sum of their radii a = (2 delta / 3) R: reduce eps or delta, or open the angle Phi"
         )
     for name in ("drift", "power", "efficiency"):
@@ -316,10 +320,10 @@ def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
             raise FloatingPointError(f"simulate produced a non-finite {name}; please report this")
     if not bool(is_dissipative(result)):
         margin = np.asarray(result.definiteness)
-        j = int(np.argmin(margin))
+        k = int(np.argmin(margin))
         raise ModelBreakdownError(
             f"the {model.name!r} model is not dissipative for this robot and stroke at tau = "
-            f"{float(result.tau[j]):.4g} (its matrix is not positive definite: smallest pivot "
-            f"{margin[j]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
+            f"{float(result.tau[k]):.4g} (its matrix is not positive definite: smallest pivot "
+            f"{margin[k]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
             "its drift is meaningless; use hydro = 'rpy', a smaller delta or a wider V"
         )

@@ -100,7 +100,5 @@ REVERSE = register(
     Objective("reverse", "drift", -1.0, 1, "V", "V", "eps^2 delta", "fastest backward drift")
 )
 EFFICIENCY = register(
-    Objective(
-        "efficiency", "efficiency", 1.0, 2, "E", "E", "eps^2 delta^2", "Lighthill efficiency"
-    )
+    Objective("efficiency", "efficiency", 1.0, 2, "E", "E", "eps^2 delta^2", "Lighthill efficiency")
 )

@@ -1,7 +1,7 @@
 """Optimisation problems: which stroke and geometry are free, under which budget, to what end.
 
 In Stokes flow the displacement per cycle depends only on the loop the stroke draws in shape
-space, not on how fast it is run (DESIGN.md §4), so each objective needs a budget that makes it
+space, not on how fast it is run (docs/model.md §4), so each objective needs a budget that makes it
 well posed:
 
 ``objective = "drift"`` (maximise ``V``) and ``"reverse"`` (minimise ``V``)
@@ -32,7 +32,7 @@ differentiated implicitly).
 Objectives are scaled to order one for the optimiser: ``V / (eps^2 delta)`` and
 ``E / (eps^2 delta^2)``, the paper's natural units.
 
-Feasibility (DESIGN.md §4: spheres must not overlap, arms stay positive) is part of the
+Feasibility (docs/model.md §4: spheres must not overlap, arms stay positive) is part of the
 formulation rather than something an iterate may violate: ``Phi``, ``rho`` and the phase are
 boxed by the reparameterisation, and the loss is ``+inf`` wherever, at some sample, two sphere
 surfaces touch (clearance ``g = |x_nu - x_mu| - a_nu - a_mu <= 0``), an arm is not positive,

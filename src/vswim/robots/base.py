@@ -22,7 +22,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar, cast
 
 import jax
 import jax.numpy as jnp
@@ -53,6 +53,8 @@ class Robot(abc.ABC):
         sphere_roles: names of particular spheres (``{0: "apex"}``), for figures.
         geometry: the parameters that may be optimised with the stroke, each with the scale of
             its box (``"linear"`` or ``"log"``).
+        parameter_ndim: the number of dimensions of each parameter that is not a scalar
+            (``{"radii": 1}``); a robot with more is a batch, to be vmapped over.
     """
 
     kind: ClassVar[str]
@@ -63,6 +65,7 @@ class Robot(abc.ABC):
     arm_pairs: ClassVar[tuple[tuple[int, int], ...]]
     sphere_roles: ClassVar[Mapping[int, str]] = {}
     geometry: ClassVar[Mapping[str, str]] = {}
+    parameter_ndim: ClassVar[Mapping[str, int]] = {}
 
     delta: jax.Array
 
@@ -136,11 +139,14 @@ class Robot(abc.ABC):
                 )
         return self.replace(**values)
 
+    def parameters(self) -> dict[str, Any]:
+        """The robot's float parameters (its pytree leaves), by name."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(cast(Any, self))}
+
     def replace(self, **values: Any) -> Robot:
         """This robot with some of its parameters replaced (through the constructor, so
         concrete values are checked; traced values pass through)."""
-        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
-        return type(self)(**(fields | values))
+        return type(self)(**(self.parameters() | values))
 
     @classmethod
     @abc.abstractmethod
@@ -168,10 +174,10 @@ class Robot(abc.ABC):
 
     def concrete(self) -> Robot:
         """This robot with plain float64 values (a decoded optimum, as result.json holds it)."""
-        values = {}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = np.asarray(getattr(self, f.name), dtype=float)
-            values[f.name] = value if value.ndim else float(value)
+        values: dict[str, Any] = {}
+        for name, leaf in self.parameters().items():
+            value = np.asarray(leaf, dtype=float)
+            values[name] = value if value.ndim else float(value)
         return type(self)(**values)
 
     @abc.abstractmethod

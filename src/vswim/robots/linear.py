@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -52,6 +52,7 @@ class LinearRobot(Robot):
     shape_labels = (r"$l_1$", r"$l_2$")
     shape_units = (r"$L$", r"$L$")
     arm_pairs = ((0, 1), (1, 2))
+    parameter_ndim: ClassVar[Mapping[str, int]] = {"radii": 1}
 
     def __post_init__(self) -> None:
         require_x64("vswim.LinearRobot")
@@ -149,8 +150,10 @@ def collinear_instantaneous(
     x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
     drag_radii = robot.drag_radii()
     n = x.shape[0]
-    rows = [[hydro.self_coefficient(drag_radii[nu]) if nu == mu else None for mu in range(n)]
-            for nu in range(n)]  # fmt: skip
+    rows: list[list[Any]] = [
+        [hydro.self_coefficient(drag_radii[nu]) if nu == mu else None for mu in range(n)]
+        for nu in range(n)
+    ]
     for nu, mu in itertools.combinations(range(n), 2):
         dist = jnp.abs(x[mu] - x[nu])
         alpha, beta = hydro.pair_coefficients(dist, drag_radii[nu], drag_radii[mu], robot.delta)

@@ -173,7 +173,7 @@ class VRobot(Robot):
         )
 
 
-def _reference(value: Any, formula: str, **stroke: float) -> dict[str, Any]:
+def _reference(value: Any, formula: str, **stroke: Any) -> dict[str, Any]:
     return {"value": float(value), "formula": formula} | {k: float(v) for k, v in stroke.items()}
 
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from vswim import analytic
 from vswim.dynamics import simulate
-from vswim.geometry import LinearRobot, VRobot
-from vswim.hydrodynamics import MODELS
+from vswim.hydro import MODELS
+from vswim.robots import LinearRobot, VRobot
 from vswim.stroke import harmonic_stroke
 
 __all__ = ["PAPER_LINEAR", "SMALL", "Claim", "ModelComparison", "claims", "robot_comparison"]
@@ -119,7 +119,7 @@ def _simulated_U(Phi: float, rho: float) -> float:
 
 
 def claims() -> list[Claim]:
-    """Every numeric claim of the seed paper (DESIGN.md §3) with vswim's value."""
+    """Every numeric claim of the seed paper (docs/model.md §3) with vswim's value."""
 
     rows: list[Claim] = []
     # -- fastest forward swimming, Phi = pi/2 (eqs. V1, Vmax)
