@@ -2,11 +2,15 @@
 
 import itertools
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from jax.test_util import check_grads
 
-from vswim.hydro import MODELS, get
+import vswim
+from vswim._pytree import pytree_dataclass
+from vswim.hydro import MODELS, Model, get
 
 POSITIONS = np.array([[0.0, 0.0], [0.4, 0.9], [0.5, -0.8]])
 RADII = np.array([1.4, 0.7, 0.9])  # drag radii R_nu, summing to 3
@@ -111,3 +115,54 @@ def test_unknown_model_is_named():
         ValueError, match=r"hydro must be one of 'paper', 'oseen', 'rpy', got 'lamb'"
     ):
         get("lamb").resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.1)
+
+
+@pytree_dataclass
+class ScaledOseen(Model):
+    """The Oseen mobility with its coupling multiplied by a parameter: a model whose
+    parameter is a pytree leaf (as a wall's height will be)."""
+
+    strength: jax.Array
+
+    name = "scaled_oseen"
+    coupling = 0.5
+    is_resistance = False
+
+    def self_coefficient(self, drag_radius):
+        return 1.0 / drag_radius
+
+    def pair_coefficients(self, dist, drag_nu, drag_mu, delta):
+        c = 0.5 * delta * self.strength * jnp.ones_like(dist)
+        return c, c
+
+
+def _drift(strength):
+    robot = vswim.VRobot(1.2, 0.3, 1e-3)
+    stroke = vswim.harmonic_stroke(np.pi / 2)
+    return vswim.simulate(robot, stroke, eps=1e-3, hydro=ScaledOseen(strength), samples=32).drift
+
+
+def test_a_model_with_a_parameter_is_swept_and_differentiated():
+    """At leading order the drift is linear in the coupling (paper eq. V): vmapped over the
+    strength it doubles and triples, and its derivative is the ``oseen`` drift; the gradient
+    agrees with finite differences."""
+    oseen = float(
+        vswim.simulate(
+            vswim.VRobot(1.2, 0.3, 1e-3), vswim.harmonic_stroke(np.pi / 2), eps=1e-3,
+            hydro="oseen", samples=32,
+        ).drift
+    )  # fmt: skip
+    assert float(_drift(1.0)) == oseen
+    drifts = np.asarray(jax.jit(jax.vmap(_drift))(jnp.array([1.0, 2.0, 3.0])))
+    np.testing.assert_allclose(drifts / oseen, [1.0, 2.0, 3.0], rtol=5e-3)
+    np.testing.assert_allclose(float(jax.grad(_drift)(1.0)), oseen, rtol=5e-3)
+    check_grads(_drift, (1.0,), order=1, modes=("fwd", "rev"))
+
+
+def test_models_are_registered_by_name():
+    assert get("rpy") is not get("rpy") and isinstance(get("rpy"), vswim.hydro.RPY)
+    model = ScaledOseen(2.0)
+    assert get(model) is model
+    with pytest.raises(TypeError, match="hydro must be one of") as err:
+        get(3)
+    assert err.value.parameter == "hydro"

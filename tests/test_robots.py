@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import vswim
-from vswim.robots import physical_radii
+from vswim._pytree import pytree_dataclass
+from vswim.robots import Robot, physical_radii
 
 
 def test_v_robot_radii_follow_paper_eq_RRR():
@@ -110,3 +111,122 @@ def test_radii_that_float64_cannot_hold_are_refused():
         vswim.LinearRobot(0.01, (1e308, 1e-10, 1.0))
     # huge but equal radii are fine: only their ratios matter
     np.testing.assert_array_equal(vswim.LinearRobot(0.01, (1e308,) * 3).radii, [1.0, 1.0, 1.0])
+
+
+# --- a new robot is one class: no registration needed to simulate it ---------------------
+
+
+@pytree_dataclass
+class Dumbbell(Robot):
+    """Two spheres (drag radii 1 and 2) on one arm of length ``l`` tilted by 0.3 rad: a
+    reciprocal swimmer, whose every stroke retraces itself."""
+
+    delta: jax.Array
+
+    kind = "dumbbell"
+    title = "dumbbell"
+    shape_names = ("l",)
+    shape_labels = (r"$l$",)
+    shape_units = (r"$L$",)
+    arm_pairs = ((0, 1),)
+
+    def drag_radii(self):
+        return jnp.array([1.0, 2.0])
+
+    def reference_shape(self):
+        return jnp.ones(1)
+
+    def body_positions(self, q):
+        return jnp.stack([jnp.zeros(2), q[0] * jnp.array([np.cos(0.3), np.sin(0.3)])])
+
+    def arm_lengths(self, q):
+        return q
+
+    @classmethod
+    def config_defaults(cls):
+        return {"delta": 0.01}
+
+    def describe(self, symbols):
+        return f"dumbbell, {symbols['delta']} = {float(self.delta):.4g}"
+
+
+@pytree_dataclass
+class Chain(Robot):
+    """Three equal spheres in a row written from scratch: no fast solve of its own."""
+
+    delta: jax.Array
+
+    kind = "chain"
+    title = "chain"
+    shape_names = ("l1", "l2")
+    shape_labels = (r"$l_1$", r"$l_2$")
+    shape_units = (r"$L$", r"$L$")
+    arm_pairs = ((0, 1), (1, 2))
+
+    def drag_radii(self):
+        return jnp.ones(3)
+
+    def reference_shape(self):
+        return jnp.ones(2)
+
+    def body_positions(self, q):
+        zero = jnp.zeros_like(q[0])
+        return jnp.stack(
+            [jnp.stack([zero, zero]), jnp.stack([q[0], zero]), jnp.stack([q[0] + q[1], zero])]
+        )
+
+    def arm_lengths(self, q):
+        return q
+
+    @classmethod
+    def config_defaults(cls):
+        return {"delta": 0.01}
+
+    def describe(self, symbols):
+        return f"chain, {symbols['delta']} = {float(self.delta):.4g}"
+
+
+@pytest.mark.parametrize("hydro", vswim.MODELS)
+def test_a_reciprocal_robot_defined_outside_the_library_does_not_swim(hydro):
+    """Purcell's scallop theorem: one shape coordinate draws no loop, so after a period the
+    robot is back where it started (position and heading), at any amplitude and for any
+    Fourier stroke, while it moves within the period."""
+    stroke = vswim.FourierStroke(cos=[[0.7, 0.2, 0.1]], sin=[[0.3, -0.4, 0.05]])
+    res = vswim.simulate(Dumbbell(delta=0.05), stroke, eps=0.3, hydro=hydro, samples=96)
+    assert np.max(np.abs(res.body_velocity)) > 1e-3
+    np.testing.assert_allclose(res.displacement, 0.0, atol=1e-14)
+    assert abs(float(res.rotation)) < 1e-14
+
+
+def test_a_robot_defined_outside_the_library_recovers_golestanian_ajdari():
+    """Three equal spheres under ``oseen`` by the general solve: ``V = (7/36) eps^2 delta
+    sin(theta)`` at small amplitude (Golestanian & Ajdari 2008, K = 7 a / (12 L^2))."""
+    eps, delta, theta = 1e-3, 1e-3, 1.1
+    res = vswim.simulate(
+        Chain(delta=delta), vswim.harmonic_stroke(theta), eps=eps, hydro="oseen", samples=32
+    )
+    assert float(res.drift) == pytest.approx(7 / 36 * eps**2 * delta * np.sin(theta), rel=3e-3)
+
+
+def test_a_stroke_with_the_wrong_number_of_rows_names_the_shape():
+    with pytest.raises(ValueError, match=r"dumbbell has 1 shape coordinates \(l\).*got 2"):
+        vswim.simulate(Dumbbell(delta=0.05), vswim.harmonic_stroke(1.0), eps=0.1)
+
+
+def test_registry_maps_kinds_to_classes():
+    assert vswim.robots.kinds()[:2] == ("v", "linear")
+    assert vswim.robots.get("v") is vswim.VRobot
+    with pytest.raises(ValueError, match=r"robot kind must be one of 'v', 'linear'") as err:
+        vswim.robots.get("triangle")
+    assert err.value.parameter == "kind"
+
+
+def test_robots_read_and_write_their_config_tables():
+    v = vswim.VRobot.from_config({"rho": 0.5})
+    assert float(v.Phi) == pytest.approx(np.pi / 2) and float(v.rho) == 0.5
+    assert v.to_config() == {"kind": "v", "Phi": np.pi / 2, "rho": 0.5, "delta": 0.01}
+    lin = vswim.LinearRobot.from_config({"radii": [1.0, 2.0, 3.0]})
+    assert lin.to_config() == {"kind": "linear", "delta": 0.01, "radii": [0.5, 1.0, 1.5]}
+    with pytest.raises(ValueError, match="rho must lie in") as err:
+        vswim.VRobot.from_config({"rho": -1.0})
+    assert err.value.parameter == "rho"

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._checks import as_float64, require_x64
+from vswim._checks import ParameterError, as_float64, require_x64
 from vswim._pytree import pytree_dataclass
 
 __all__ = ["FourierStroke", "ShapeSamples", "harmonic_stroke", "sample_times", "synthesise"]
@@ -24,7 +24,8 @@ __all__ = ["FourierStroke", "ShapeSamples", "harmonic_stroke", "sample_times", "
 
 @pytree_dataclass
 class FourierStroke:
-    """Fourier coefficients of the shape oscillation, each of shape ``(2, K)``.
+    """Fourier coefficients of the shape oscillation, each of shape ``(m, K)``: one row per
+    shape coordinate of the robot (the V-robot's ``l~``, ``phi~``), one column per mode.
 
     Args:
         cos: ``C``, coefficients of ``cos(k tau)``; column ``k-1`` is mode ``k``.
@@ -39,16 +40,18 @@ class FourierStroke:
         c = as_float64("cos", self.cos)
         s = as_float64("sin", self.sin)
         for name, arr in (("cos", c), ("sin", s)):
-            if arr.ndim != 2 or arr.shape[0] != 2 or arr.shape[1] < 1:
-                raise ValueError(
-                    f"stroke coefficients {name!r} must have shape (2, K) with K >= 1 modes "
-                    f"(row 0: first shape coordinate, row 1: second; column k-1: mode k), "
-                    f"got shape {tuple(arr.shape)}"
+            if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 1:
+                raise ParameterError(
+                    name,
+                    f"stroke coefficients {name!r} must have shape (m, K) with one row per "
+                    "shape coordinate and K >= 1 modes (column k-1: mode k), "
+                    f"got shape {tuple(arr.shape)}",
                 )
         if c.shape != s.shape:
-            raise ValueError(
+            raise ParameterError(
+                "sin",
                 f"stroke coefficients 'cos' and 'sin' must have the same shape, got "
-                f"{tuple(c.shape)} and {tuple(s.shape)}"
+                f"{tuple(c.shape)} and {tuple(s.shape)}",
             )
         object.__setattr__(self, "cos", c)
         object.__setattr__(self, "sin", s)
@@ -87,8 +90,8 @@ class ShapeSamples(NamedTuple):
 
     Attributes:
         tau: phases ``tau_j = 2 pi j / N``, shape ``(N,)``.
-        q: shape ``q(tau_j)``, shape ``(N, 2)``.
-        q_rate: ``dq/dtau (tau_j)``, shape ``(N, 2)``.
+        q: shape ``q(tau_j)``, shape ``(N, m)``.
+        q_rate: ``dq/dtau (tau_j)``, shape ``(N, m)``.
     """
 
     tau: jax.Array
