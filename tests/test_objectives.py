@@ -7,7 +7,7 @@ import pytest
 from jax.test_util import check_grads
 
 import vswim
-from vswim import analytic
+from vswim import analytic, objectives
 from vswim.objectives import (
     Problem,
     asymptotic_reference,
@@ -15,6 +15,7 @@ from vswim.objectives import (
     decode,
     evaluate,
     initial_parameters,
+    kinds,
     random_parameters,
 )
 
@@ -253,3 +254,29 @@ def test_angle_leaving_zero_to_pi_is_infeasible_even_with_the_spheres_apart():
     assert float(ev.loss) == np.inf
     ok = jax.jit(evaluate)(problem(robot=pb.robot, eps=0.2, samples=8), {"theta": jnp.zeros(())})
     assert float(ok.angle_margin) > 0 and np.isfinite(float(ok.loss))
+
+
+def test_a_registered_objective_is_optimised_like_the_shipped_ones(monkeypatch):
+    """An objective is one registry entry: minimising the mean power ``P / (eps^2 delta)`` of
+    the paper's phase problem. ``P = 6 eps^2 rho W / (1 + 2 rho)^2`` with
+    ``W = 1 + rho (1 + sin(2 Phi) cos(theta))`` (paper eq. P4, zeroth order in ``delta``) is least where
+    ``sin(2 Phi) cos(theta)`` is, so at ``Phi = 1.2`` (``sin 2 Phi > 0``) the loss falls as
+    ``theta`` grows towards ``pi``."""
+    lazy = kinds.Objective("lazy", "power", -1.0, 1, "P", "P", "eps^2 delta", "least power")
+    monkeypatch.setitem(kinds._REGISTRY, lazy.name, lazy)
+    problem = Problem(
+        robot=vswim.VRobot(1.2, 0.3, 1e-4), eps=1e-3, fixed_stroke=vswim.harmonic_stroke(1.0),
+        budget_value=np.sqrt(2.0), Phi_bounds=(0.5, 2.5), rho_bounds=(0.1, 10.0),
+        objective="lazy", stroke="phase", samples=32,
+    )  # fmt: skip
+    losses = []
+    for theta in (0.5, 1.5, 2.5):
+        params = objectives.initial_parameters(problem, vswim.harmonic_stroke(theta))
+        ev = objectives.evaluate(problem, params)
+        w = 1 + 0.3 * (1 + np.sin(2 * 1.2) * np.cos(theta))
+        power = 6 * 1e-6 * 0.3 * w / 1.6**2
+        assert float(ev.value) == pytest.approx(power, rel=1e-3)
+        assert float(ev.loss) == pytest.approx(power / (1e-6 * 1e-4), rel=1e-3)
+        losses.append(float(ev.loss))
+    assert losses[0] > losses[1] > losses[2]
+    assert float(problem.kind.from_loss(ev.loss)) == pytest.approx(power / 1e-10, rel=1e-3)

@@ -143,7 +143,7 @@ class Problem:
 
     def __post_init__(self) -> None:
         require_x64("vswim.objectives.Problem")
-        _choice("objective", self.objective, OBJECTIVES)
+        kinds.get(self.objective)  # any registered objective, not only those of OBJECTIVES
         _choice("stroke", self.stroke, STROKES)
         object.__setattr__(self, "hydro", hydro_models.get(self.hydro))
         object.__setattr__(self, "geometry", tuple(self.geometry))
