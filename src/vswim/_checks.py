@@ -8,14 +8,19 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+#: What the constructors take for a float parameter: a number, an array or nested sequences
+#: of numbers (stored as float64 arrays).
+Real = ArrayLike | Sequence[Any]
 
 
 class ParameterError(ValueError):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
@@ -52,7 +53,7 @@ def coupling(hydro: ModelLike) -> float:
 
 
 @needs_x64
-def U(Phi: jax.Array | float, rho: jax.Array | float) -> jax.Array:
+def U(Phi: ArrayLike, rho: ArrayLike) -> jax.Array:
     """The paper's drift function (eq. V)::
 
     U(Phi, rho) = 3 rho / (2 (1 + 2 rho)^3) [4 sin(Phi) (1 - 6 rho cos^2 Phi) + rho / sin^2 Phi]

@@ -10,13 +10,13 @@ with ``tau = omega t`` the phase in radians (one period is ``2 pi``). For the V-
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._checks import ParameterError, as_float64, require_x64
+from vswim._checks import ParameterError, Real, as_float64, require_x64
 from vswim._pytree import pytree_dataclass
 
 __all__ = ["FourierStroke", "ShapeSamples", "harmonic_stroke", "sample_times", "synthesise"]
@@ -34,6 +34,10 @@ class FourierStroke:
 
     cos: jax.Array
     sin: jax.Array
+
+    if TYPE_CHECKING:  # the constructor takes any real arrays, stored as float64
+
+        def __init__(self, cos: Real, sin: Real) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.FourierStroke")

@@ -56,7 +56,8 @@ how much.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -64,10 +65,10 @@ import numpy as np
 
 from vswim import hydro as hydro_models
 from vswim import robots
-from vswim._checks import ParameterError, as_float64, needs_x64, require_x64
+from vswim._checks import ParameterError, Real, as_float64, needs_x64, require_x64
 from vswim._pytree import pytree_dataclass, static_field
 from vswim.dynamics import SwimResult, is_dissipative, simulate
-from vswim.hydro import Model
+from vswim.hydro import Model, ModelLike
 from vswim.objectives import kinds
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke, harmonic_stroke
@@ -137,9 +138,29 @@ class Problem:
     budget: str | None = static_field(default=None)
     geometry: tuple[str, ...] = static_field(default=())
     modes: int = static_field(default=1)
-    hydro: Model = "paper"  # type: ignore[assignment]
+    hydro: Model = "paper"  # type: ignore[assignment]  # a name becomes its Model
     samples: int = static_field(default=64)
     min_clearance: float = static_field(default=0.0)
+
+    if TYPE_CHECKING:  # the constructor takes real numbers, arrays and model names
+
+        def __init__(
+            self,
+            robot: Robot,
+            eps: Real,
+            fixed_stroke: FourierStroke,
+            budget_value: Real,
+            Phi_bounds: Real,
+            rho_bounds: Real,
+            objective: str = "drift",
+            stroke: str = "phase",
+            budget: str | None = None,
+            geometry: Sequence[str] = (),
+            modes: int = 1,
+            hydro: ModelLike = "paper",
+            samples: int = 64,
+            min_clearance: float = 0.0,
+        ) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.objectives.Problem")

@@ -262,7 +262,7 @@ class ModelComparison:
     linear_drift: float
     v_robot_efficiency: float
     linear_efficiency: float
-    linear_efficiency_radii: tuple[float, float, float]
+    linear_efficiency_radii: tuple[float, ...]
     v_robot_efficiency_rho: float
 
     @property

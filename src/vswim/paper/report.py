@@ -14,6 +14,7 @@ import functools
 import io
 import os
 from pathlib import Path
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -22,12 +23,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from vswim import analytic
+from vswim.app.io import write_atomic
 from vswim.dynamics import simulate
-from vswim.robots import VRobot
 from vswim.objectives import Problem, decode, initial_parameters, random_parameters
 from vswim.optimise import Optimiser, optimise
-from vswim.app.io import write_atomic
 from vswim.paper.claims import PAPER_LINEAR, SMALL, Claim, ModelComparison, claims, robot_comparison
+from vswim.robots import VRobot
 from vswim.stroke import harmonic_stroke
 
 __all__ = [
@@ -379,13 +380,13 @@ def _golden(f, lo: float, hi: float, steps: int = 40) -> tuple[float, float]:
 def _split(path: Path, quick: bool) -> str:
     """(d) best efficiency with the amplitude split free against the equal split."""
     rho = np.logspace(-2, 1, 12 if quick else 60)
-    phase, split, beta = [], [], []
+    phases, splits, betas = [], [], []
     for r in rho:
-        phase.append(float(analytic.best_phase_efficiency(np.pi / 2, r, 1.0, 1.0)[1]))
+        phases.append(float(analytic.best_phase_efficiency(np.pi / 2, r, 1.0, 1.0)[1]))
         _, b, e = analytic.best_split_efficiency(np.pi / 2, r, 1.0, 1.0)
-        split.append(float(e))
-        beta.append(float(b))
-    phase, split, beta = map(np.array, (phase, split, beta))
+        splits.append(float(e))
+        betas.append(float(b))
+    phase, split, beta = map(np.array, (phases, splits, betas))
     # the paper's most efficient robot: equal split, best rho (eq. P5)
     rho_paper, e_paper = _golden(
         lambda r: float(analytic.best_phase_efficiency(np.pi / 2, r, 1.0, 1.0)[1]), 0.05, 0.5
@@ -438,7 +439,7 @@ def _fourier(path: Path, quick: bool) -> str:
     """(e) an optimal non-harmonic stroke at finite amplitude against the best harmonic one."""
     robot = VRobot(np.pi / 2, 0.15, 0.05)
     eps, hydro = 0.3, "rpy"
-    common = dict(robot=robot, eps=eps, fixed_stroke=harmonic_stroke(np.pi / 2),
+    common: dict[str, Any] = dict(robot=robot, eps=eps, fixed_stroke=harmonic_stroke(np.pi / 2),
                   budget_value=analytic.PAPER_AMPLITUDE, Phi_bounds=(0.5, 2.5),
                   rho_bounds=(0.01, 10.0), objective="efficiency", hydro=hydro,
                   samples=64)  # fmt: skip
@@ -553,7 +554,7 @@ consistently under `paper`, `oseen` and `rpy`.
 def sections(text: str) -> dict[str, str]:
     """Split a report into its ``## `` sections, keyed by heading (the intro under ``""``)."""
     out: dict[str, str] = {}
-    key, lines = "", []
+    key, lines = "", list[str]()
     for line in text.splitlines(keepends=True):
         if line.startswith("## "):
             out[key] = "".join(lines)

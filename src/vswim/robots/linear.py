@@ -18,7 +18,7 @@ import numpy as np
 
 from vswim import analytic
 from vswim import hydro as hydro_models
-from vswim._checks import ParameterError, as_float64, check_range, is_concrete, require_x64
+from vswim._checks import ParameterError, Real, as_float64, check_range, is_concrete, require_x64
 from vswim._linalg import smallest_pivot
 from vswim._pytree import pytree_dataclass
 from vswim.balance import Instant
@@ -53,6 +53,10 @@ class LinearRobot(Robot):
     shape_units = (r"$L$", r"$L$")
     arm_pairs = ((0, 1), (1, 2))
     parameter_ndim: ClassVar[Mapping[str, int]] = {"radii": 1}
+
+    if TYPE_CHECKING:  # the constructor takes any real numbers, stored as float64
+
+        def __init__(self, delta: Real, radii: Real = (1.0, 1.0, 1.0)) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.LinearRobot")

@@ -18,7 +18,7 @@ import numpy as np
 
 from vswim import analytic
 from vswim import hydro as hydro_models
-from vswim._checks import ParameterError, as_float64, check_range, is_concrete, require_x64
+from vswim._checks import ParameterError, Real, as_float64, check_range, is_concrete, require_x64
 from vswim._pytree import pytree_dataclass
 from vswim.balance import Instant
 from vswim.hydro import Model, ModelLike
@@ -55,6 +55,10 @@ class VRobot(Robot):
     arm_pairs = ((0, 1), (0, 2))
     sphere_roles: ClassVar[Mapping[int, str]] = {0: "apex"}
     geometry: ClassVar[Mapping[str, str]] = {"Phi": "linear", "rho": "log"}
+
+    if TYPE_CHECKING:  # the constructor takes any real number or array, stored as float64
+
+        def __init__(self, Phi: Real, rho: Real, delta: Real) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.VRobot")
