@@ -54,8 +54,8 @@ def test_coefficients_stored_as_float64():
 @pytest.mark.parametrize(
     ("cos", "sin", "match"),
     [
-            (np.ones(3), np.ones(3), r"'cos' must have shape \(m, K\).*got shape \(3,\)"),
-            (np.ones((0, 2)), np.ones((0, 2)), r"'cos' must have shape \(m, K\).*\(0, 2\)"),
+        (np.ones(3), np.ones(3), r"'cos' must have shape \(m, K\).*got shape \(3,\)"),
+        (np.ones((0, 2)), np.ones((0, 2)), r"'cos' must have shape \(m, K\).*\(0, 2\)"),
         (np.ones((2, 0)), np.ones((2, 0)), r"K >= 1"),
         (np.ones((2, 2)), np.ones((2, 3)), r"same shape, got \(2, 2\) and \(2, 3\)"),
         (np.full((2, 1), np.nan), np.ones((2, 1)), r"cos must be finite"),
