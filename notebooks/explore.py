@@ -30,7 +30,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim import analytic, plots  # noqa: E402
+from vswim import analytic  # noqa: E402
+from vswim.app import plots  # noqa: E402
 from vswim.objectives import Problem, decode, initial_parameters  # noqa: E402
 from vswim.optimise import Optimiser, optimise  # noqa: E402
 

@@ -3,7 +3,7 @@
 import contextlib
 import io
 
-from vswim.cli import main
+from vswim.app.cli import main
 
 
 def run_cli(argv: list[str]) -> tuple[int, str, str]:

@@ -10,9 +10,11 @@ import pytest
 
 import vswim
 from _results import resimulate
-from vswim.cli import main
-from vswim.config import load_config
-from vswim.plots import FIGURES
+from vswim.app.cli import main
+from vswim.app.config import load_config
+from vswim.app.io import npz_bytes, open_atomic, remove_stale_temporaries, write_atomic
+from vswim.app.plots import FIGURES
+from vswim.app.run import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "configs" / "default.toml"
@@ -81,6 +83,38 @@ def test_two_runs_write_identical_files(default_run, tmp_path):
     assert main(["evaluate", str(DEFAULT), "--out", str(tmp_path)]) == 0
     for name in WRITTEN:  # result.json holds no timestamp; the npz has fixed zip dates
         assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
+
+
+def test_library_evaluate_writes_what_the_command_writes(default_run, tmp_path):
+    _, out = default_run
+    done = evaluate(str(DEFAULT), tmp_path)
+    assert done.files == WRITTEN and done.config == load_config(DEFAULT)
+    for name in WRITTEN:
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+    assert done.drift == json.loads((out / "result.json").read_text())["drift"]
+
+
+def test_npz_bytes_are_deterministic_and_load_back(tmp_path):
+    arrays = {"b": np.arange(3.0), "a": np.eye(2, dtype=np.float32), "s": np.array("text")}
+    data = npz_bytes(arrays, files={"note.json": b"{}"})
+    assert data == npz_bytes(dict(arrays), files={"note.json": b"{}"})
+    path = write_atomic(tmp_path / "x.npz", data, durable=False)
+    with np.load(path, allow_pickle=False) as npz:
+        assert npz.files == ["b", "a", "s", "note.json"]  # in the order given
+        for name, array in arrays.items():
+            assert npz[name].dtype == array.dtype and np.array_equal(npz[name], array)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.npz"]
+
+
+def test_a_failed_atomic_write_leaves_the_old_file(tmp_path):
+    target = write_atomic(tmp_path / "f", b"old")
+    with pytest.raises(RuntimeError), open_atomic(target) as handle:
+        handle.write(b"partial")
+        raise RuntimeError
+    assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["f"]
+    stale = tmp_path / f".f.{2**22 + 1}.0123abcd.tmp"  # a writer that no longer runs
+    stale.write_bytes(b"partial")
+    assert remove_stale_temporaries(tmp_path) == [stale] and not stale.exists()
 
 
 def test_output_dir_and_figures_from_the_config(tmp_path, capsys):

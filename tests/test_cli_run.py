@@ -21,9 +21,10 @@ from _cli import run_cli
 from _results import resimulate
 from vswim import objectives
 from vswim.analytic import best_phase_efficiency
-from vswim.cli import main
-from vswim.config import load_config
-from vswim.plots import CONVERGENCE, FIGURES
+from vswim.app.cli import main
+from vswim.app.config import load_config
+from vswim.app.plots import CONVERGENCE, FIGURES
+from vswim.app.run import run as run_library
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -176,6 +177,19 @@ def test_same_config_and_seed_give_identical_files(run, tmp_path):
     assert run_cli(argv)[0] == 0
     for name in ("result.json", "result.npz"):
         assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
+
+
+def test_library_run_writes_what_the_command_writes(run, tmp_path):
+    """:func:`vswim.app.run.run` is ``vswim run`` without the printing: same files, and the
+    summary values of result.json on the result object."""
+    _, first, _, expected = run("paper_phase.toml")
+    done = run_library(load_config(CONFIGS / "paper_phase.toml"), tmp_path, no_figures=True)
+    assert done.out == tmp_path and done.files == ("result.json", "result.npz", "checkpoint.npz")
+    for name in ("result.json", "result.npz"):
+        assert (tmp_path / name).read_bytes() == (first / name).read_bytes(), name
+    assert done.payload == json.loads((tmp_path / "result.json").read_text()) == expected
+    assert (done.scaled_value, done.drift) == (expected["scaled_value"], expected["drift"])
+    assert done.optimisation.best == expected["history"]["best_start"] and done.warnings == ()
 
 
 def test_failed_expectation_prints_failed_and_exits_0(tmp_path):

@@ -12,7 +12,7 @@ import pytest
 
 import vswim
 from vswim import analytic
-from vswim.config import (
+from vswim.app.config import (
     SECTIONS,
     Config,
     ConfigError,
@@ -498,7 +498,7 @@ def test_problem_and_optimiser_are_built_from_the_config():
     assert problem.objective == "reverse" and problem.geometry == ("Phi", "rho")
     np.testing.assert_array_equal(problem.Phi_bounds, [0.3, 1.5])
     np.testing.assert_array_equal(problem.rho_bounds, [0.1, 10.0])
-    assert (problem.hydro, problem.samples) == ("paper", 16)
+    assert (problem.hydro.name, problem.samples) == ("paper", 16)
     assert build_optimiser(cfg) == Optimiser(
         name="adam", learning_rate=0.02, steps=7, gtol=1e-6, rtol=1e-8, patience=3
     )

@@ -38,7 +38,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from _cli import run_cli
-from vswim.config import (
+from vswim.app.config import (
     MAX_MEMORY,
     MAX_MODES,
     MAX_SAMPLES,

@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 
 from _cli import run_cli
-from vswim import checkpoint
+from vswim.app import checkpoint
+from vswim.app.io import write_atomic
 
 CONFIG = """\
 [robot]
@@ -90,7 +91,7 @@ def _signal_when(argv: list[str], out: Path, signum: int, step: int):
     """Start ``vswim run ARGV``; as soon as its checkpoint reaches ``step``, send ``signum``.
     Returns ``(exit status, stderr, step seen)``."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "vswim.cli", *argv],
+        [sys.executable, "-m", "vswim.app.cli", *argv],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     seen = None
@@ -156,7 +157,7 @@ def test_repeated_runs_give_identical_files(reference, tmp_path):
     config, ref = reference
     out = tmp_path / "again"
     done = subprocess.run(
-        [sys.executable, "-m", "vswim.cli", "run", str(config), "--out", str(out)],
+        [sys.executable, "-m", "vswim.app.cli", "run", str(config), "--out", str(out)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -232,7 +233,7 @@ def test_resume_refuses_what_would_not_continue_the_same_run(reference, tmp_path
 
 def test_checkpoint_write_is_atomic_and_durable(tmp_path, monkeypatch):
     target = tmp_path / checkpoint.NAME
-    checkpoint.write_durable(target, b"old")
+    write_atomic(target, b"old")
     synced: list[int] = []
     real_fsync = os.fsync
     monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd))[1])
@@ -242,9 +243,9 @@ def test_checkpoint_write_is_atomic_and_durable(tmp_path, monkeypatch):
 
     monkeypatch.setattr(os, "replace", fail)
     with pytest.raises(OSError, match="disk full"):
-        checkpoint.write_durable(target, b"new")
+        write_atomic(target, b"new")
     assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == [target.name]
     assert synced  # the temporary file was flushed to disk before the rename
     monkeypatch.undo()
-    checkpoint.write_durable(target, b"new")
+    write_atomic(target, b"new")
     assert target.read_bytes() == b"new" and [p.name for p in tmp_path.iterdir()] == [target.name]

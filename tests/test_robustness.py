@@ -28,8 +28,8 @@ import pytest
 import vswim
 from _cli import run_cli
 from vswim import analytic, objectives
-from vswim.paper import claims as reproduce
 from vswim import optimise as optimise_module
+from vswim.paper import claims as reproduce
 
 U_ROUND = np.finfo(np.float64).eps / 2
 

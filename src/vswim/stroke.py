@@ -53,7 +53,7 @@ class FourierStroke:
                 )
         if c.shape != s.shape:
             raise ParameterError(
-                "sin",
+                "cos",
                 f"stroke coefficients 'cos' and 'sin' must have the same shape, got "
                 f"{tuple(c.shape)} and {tuple(s.shape)}",
             )

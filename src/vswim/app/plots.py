@@ -5,7 +5,7 @@ figure with matplotlib's Agg renderer on a private :class:`matplotlib.figure.Fig
 its global state are never used) and writes it atomically to ``path``, returning that path;
 :func:`plot_convergence` takes the per-step history of an optimisation instead.
 
-Units (DESIGN.md §1): lengths in ``L`` (mean arm length), angles in radians, time in ``1/omega``
+Units: lengths in ``L`` (mean arm length), angles in radians, time in ``1/omega``
 (so one period is ``t = 2 pi``), velocities in ``L omega``, power in
 ``6 pi eta R_char L^2 omega^2``.
 """
@@ -16,7 +16,6 @@ import io
 import math
 import os
 import re
-import secrets
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -30,8 +29,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
-from vswim.geometry import LinearRobot, Robot, VRobot, physical_radii
+from vswim.robots import Robot
 
 __all__ = [
     "CONVERGENCE",
@@ -44,7 +44,6 @@ __all__ = [
     "plot_sweep_map",
     "plot_sweep_scatter",
     "plot_time_series",
-    "write_atomic",
     "write_figures",
 ]
 
@@ -61,9 +60,8 @@ _POWER_UNIT = r"$6\pi\eta R_{\mathrm{char}} L^2\omega^2$"
 
 def _shape_labels(robot: Robot) -> tuple[tuple[str, str], tuple[str, str]]:
     """``(symbol, unit)`` of the two shape coordinates, in mathtext."""
-    if isinstance(robot, LinearRobot):
-        return (r"$l_1$", r"$L$"), (r"$l_2$", r"$L$")
-    return (r"$l$", r"$L$"), (r"$\phi$", "rad")
+    (s1, s2), (u1, u2) = robot.shape_labels, robot.shape_units
+    return (s1, u1), (s2, u2)
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -72,29 +70,11 @@ def _new_figure(width: float, height: float) -> Figure:
     return fig
 
 
-def write_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically: into a new file next to it, then ``os.replace``.
-
-    Readers see either the old file or the complete new one, never a partial write; the new
-    file's permissions follow the umask, as for a plain ``open``.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "xb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     path = Path(path)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=_DPI)
-    return write_atomic(path, buffer.getvalue())
+    return write_atomic(path, buffer.getvalue(), durable=False)
 
 
 def _shown_length(text: str) -> int:
@@ -275,7 +255,7 @@ def plot_snapshots(
     on one line, so each of its snapshots is shifted down (time runs downwards).
     """
     positions = np.asarray(result.positions)  # (N, n, 2)
-    radii = np.asarray(physical_radii(robot))
+    radii = np.asarray(robot.physical_radii())
     tau = np.asarray(result.tau)
     n, n_spheres = positions.shape[:2]
     apex = positions[:, 0, :]
@@ -319,7 +299,8 @@ def plot_snapshots(
         mid = 0.5 * (lo + hi)
         ax.set_xlim(mid[0] - half, mid[0] + half)
         ax.set_ylim(mid[1] - half, mid[1] + half)
-        name = "apex, " if zoom == 0 and isinstance(robot, VRobot) else ""
+        role = robot.sphere_roles.get(zoom)
+        name = f"{role}, " if role else ""
         sx, sy = (_swing(track[:, i], extent) for i in (0, 1))
         ax.set_title(
             f"zoom on sphere {zoom} ({name}radius {radii[zoom]:.2g} $L$)\n"
@@ -475,7 +456,7 @@ def plot_convergence(
 
 
 # --------------------------------------------------------------------------------------------
-# Sweeps (vswim.sweep): maps, lines and scatter plots over swept parameters
+# Sweeps (vswim sweep): maps, lines and scatter plots over swept parameters
 # --------------------------------------------------------------------------------------------
 
 
@@ -579,11 +560,11 @@ def plot_sweep_map(
         centre = None  # all on one side: a sequential scale shows more
     if centre is not None:
         limit = _robust_limit(z, centre)
-        levels = MaxNLocator(20, symmetric=True).tick_values(-limit, limit) + centre
+        levels = np.asarray(MaxNLocator(20, symmetric=True).tick_values(-limit, limit)) + centre
         cmap = "RdBu_r"
     else:
         lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        levels = MaxNLocator(20).tick_values(lo, hi if hi > lo else lo + 1.0)
+        levels = np.asarray(MaxNLocator(20).tick_values(lo, hi if hi > lo else lo + 1.0))
         cmap = "viridis"
     filled = ax.contourf(x, y, z, levels=levels, cmap=cmap, extend="both")
     if zero is None and centre == 0.0:

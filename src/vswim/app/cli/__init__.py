@@ -1,0 +1,177 @@
+"""The ``vswim`` command line: parse the arguments, call :mod:`vswim.app.run` (or the sweep or
+the paper reproduction), print what was done.
+
+JAX's 64-bit switch is turned on here, at import, before anything creates an array: the drift
+is a 1e-6 fraction of the velocity it averages (docs/model.md §1), so single precision would
+return noise. The subcommands live in one module each: :mod:`~vswim.app.cli.run`,
+:mod:`~vswim.app.cli.evaluate`, :mod:`~vswim.app.cli.reproduce` and the sweep's.
+"""
+
+from __future__ import annotations
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+
+def _enable_compile_cache() -> None:
+    """Keep compiled programs on disk (``VSWIM_JAX_CACHE``, default ``~/.cache/vswim/jax``;
+    empty disables): compiling an optimiser step takes seconds, running one milliseconds."""
+    import os
+
+    cache = os.environ.get("VSWIM_JAX_CACHE", os.path.expanduser("~/.cache/vswim/jax"))
+    if cache:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+_enable_compile_cache()
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import vswim  # noqa: E402
+from vswim.app.cli import evaluate, reproduce  # noqa: E402
+from vswim.app.cli import run as run_command  # noqa: E402
+from vswim.app.cli._common import (  # noqa: E402
+    EXIT_FAILURE,
+    EXIT_OK,
+    EXIT_USAGE,
+    Parser,
+    UsageError,
+    fail,
+)
+from vswim.app.config import ConfigError  # noqa: E402
+from vswim.app.run import RunError, RunInterruptedError  # noqa: E402
+
+__all__ = ["build_parser", "main"]
+
+_DESCRIPTION = """\
+vswim: constrained Stokes dynamics of sphere-and-arm micro-robots (the V-shape three-sphere
+robot of the seed paper, and the linear three-sphere robot), in float64 JAX, and
+gradient-based optimisation of their strokes and geometry.
+
+A run is described by a TOML config file with sections [robot], [stroke], [model],
+[objective], [optimiser], [expect] and [output]; configs/*.toml list the keys with their
+meaning, and `python -m pydoc vswim.app.config` gives the full reference. Configs are checked
+strictly before any work starts: an unknown or misspelt key, a wrong type, a value out of
+range, an ill-posed optimisation problem or a stroke that makes spheres overlap is an error
+naming the file, section and key.
+
+Units throughout: lengths in L (mean arm length), time in 1/omega, velocities in L omega,
+powers in 6 pi eta R_char L^2 omega^2."""
+
+_EPILOG = """\
+examples:
+  vswim run configs/default.toml --out results/default     # optimise (what `make run` does)
+  vswim run configs/paper_phase.toml --steps 20 --starts 2  # a quick variant
+  vswim evaluate configs/default.toml --out results/eval    # simulate the initial stroke only
+  vswim reproduce --out docs                                # the paper's claims, checked
+
+Run `vswim COMMAND --help` for the options of a command.
+exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
+
+
+def _version_text() -> str:
+    return f"vswim {vswim.__version__} (jax {jax.__version__}, numpy {np.__version__})"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``vswim`` argument parser with its subcommands."""
+    parser = Parser(
+        prog="vswim",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=_version_text())
+    commands = parser.add_subparsers(
+        title="commands", dest="command", metavar="COMMAND", required=True
+    )
+    run = commands.add_parser(
+        "run",
+        help="optimise the configured stroke (and geometry); write result.json, result.npz, "
+        "figures",
+        description=run_command.DESCRIPTION,
+        epilog=run_command.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    run_command.add_arguments(run)
+    run.set_defaults(handler=run_command.command)
+    evaluation = commands.add_parser(
+        "evaluate",
+        help="simulate the configured robot and initial stroke, without optimising",
+        description=evaluate.DESCRIPTION,
+        epilog=evaluate.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    evaluate.add_arguments(evaluation)
+    evaluation.set_defaults(handler=evaluate.command)
+    reproduction = commands.add_parser(
+        "reproduce",
+        help="recompute every numeric claim of the seed paper; write DIR/reproduction.md and "
+        "DIR/figures/*.png",
+        description=reproduce.DESCRIPTION,
+        epilog=reproduce.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    reproduce.add_arguments(reproduction)
+    reproduction.set_defaults(handler=reproduce.command)
+    from vswim.app.cli import sweep as sweep_command
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="a grid or random sample over Phi, rho, theta, eps, delta and the model, "
+        "evaluated or optimised in sharded chunks; write DIR/sweep.npz, sweep.json, maps",
+        description=sweep_command.DESCRIPTION,
+        epilog=sweep_command.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sweep_command.add_arguments(sweep)
+    sweep.set_defaults(handler=_sweep)
+    return parser
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``vswim sweep``: run by :func:`vswim.app.cli.sweep.command`; its usage errors exit
+    with 2."""
+    from vswim.app.cli.sweep import command
+    from vswim.app.sweep import SweepUsageError
+
+    try:
+        return command(args)
+    except SweepUsageError as err:
+        raise UsageError(str(err)) from err
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``vswim`` command line with ``argv`` (default ``sys.argv[1:]``); return the exit
+    status: 0 on success, 2 for a usage or configuration error (one line on stderr, no file
+    written), 1 for any other failure, ``128 + N`` when signal ``N`` interrupted a run."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as err:
+        return fail(str(err), EXIT_USAGE)
+    except SystemExit as done:  # --help and --version print and exit
+        return done.code if isinstance(done.code, int) else EXIT_OK
+    try:
+        return int(args.handler(args))
+    except (ConfigError, UsageError) as err:
+        return fail(str(err), EXIT_USAGE)
+    except RunError as err:
+        return fail(str(err), EXIT_FAILURE)
+    except RunInterruptedError as err:
+        print(f"vswim: {err}", file=sys.stderr)
+        return 128 + err.signum
+    except BrokenPipeError:
+        # the summary's reader went away (e.g. `vswim run ... | head`): the files are written
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+    except OSError as err:  # e.g. --out names a path the file system refuses (too long)
+        where = f"{err.filename!s}: " if err.filename is not None else ""
+        return fail(f"{where}{err.strerror or err}", EXIT_FAILURE)

@@ -1,0 +1,251 @@
+"""``vswim run``: optimise the configured stroke (and geometry), print a summary."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from vswim import objectives, robots
+from vswim.app import checkpoint
+from vswim.app.cli._common import EXIT_OK, add_output_options, non_negative_float, positive_int
+from vswim.app.cli.evaluate import FILES
+from vswim.app.config import Config
+from vswim.app.plots import CONVERGENCE
+from vswim.app.run import CHECKPOINT_SECONDS, run
+
+__all__ = ["DESCRIPTION", "EPILOG", "add_arguments", "command"]
+
+DESCRIPTION = f"""\
+Optimise the stroke (and optionally the geometry Phi, rho) of CONFIG, print a summary and
+write the results to DIR.
+
+[objective] says what is optimised (docs/model.md section 4: why each needs its budget):
+  kind      "drift" (maximise V), "reverse" (minimise V) or "efficiency" (maximise
+            Lighthill's E = 3 V^2 / P)
+  stroke    "phase"     the paper's l~ = cos(tau), phi~ = cos(tau - theta), theta free
+            "harmonic"  also the amplitude split free, at coefficient norm `amplitude`
+            "fourier"   all 4 K coefficients free ([stroke] modes = K), under budget =
+                        "power" (mean power P0 = `power`) or "amplitude" (efficiency only)
+            "fixed"     the [stroke] initial stroke; only the geometry is free
+  geometry  e.g. ["Phi", "rho"], within Phi_bounds and rho_bounds
+[optimiser] says how: name ("lbfgs" or "adam"), steps, tolerance (on the gradient norm of
+the scaled objective), rtol and patience (relative change), starts. Start 0 is the [stroke]
+initial stroke; starts 1.. are random (seed [stroke] seed), all optimised at once. The best
+start is reported, and simulated again with vswim.simulate: the drift, power and efficiency
+written are exactly what simulate gives for the written robot and stroke.
+
+The objective is scaled to natural units: V / (eps^2 delta) for drift and reverse,
+E / (eps^2 delta^2) for efficiency. Progress (best scaled objective, starts still running)
+is shown on stderr when it is a terminal. [expect] lists reference values [value, atol]
+(Phi, rho, theta, scaled_value, analytic_relative) that the run checks: a failed check prints
+a FAILED line and is recorded in result.json, but the exit status stays 0.
+
+Files written to DIR (each atomically: a partial file is never left behind):
+  result.json      the objective and its budget, value (V or E, unscaled) and scaled_value,
+                   drift, power, efficiency, eps, hydro, samples, the optimised robot (with
+                   drag and physical sphere radii) and stroke (cos and sin, 2 x K; for phase
+                   and harmonic strokes also theta and the amplitudes), the history (per
+                   step: best scaled objective and gradient norm; per start: final value,
+                   converged and failed flags), the small-amplitude analytic optimum and the
+                   relative difference where one is known, the [expect] checks, versions,
+                   and the config echoed back with its defaults and overrides
+{FILES}
+                   (result.npz also: loss_history, grad_norm_history, per step and start)
+  {CONVERGENCE}  objective, distance to the best value and gradient norm per step, for
+                   every start
+  {checkpoint.NAME}   the optimiser's whole state (see vswim.app.checkpoint), written durably
+                   after the start, every --checkpoint-every seconds, on SIGINT or SIGTERM and
+                   at the end; `vswim run CONFIG --resume DIR` continues from it and writes
+                   the same result.json as an uninterrupted run
+
+A start whose update lands on a non-finite objective or gradient, or on an infeasible stroke
+(spheres overlapping, an arm not positive, the angle leaving (0, pi)), is frozen at its last
+good iterate, left out of the result and named in a warning; if every start fails, nothing
+is written but the checkpoint (exit status 1)."""
+
+EPILOG = """\
+examples:
+  vswim run configs/default.toml                          # writes to [output] dir
+  vswim run configs/paper_codesign.toml --out /tmp/cd     # writes to /tmp/cd
+  vswim run configs/finite_amplitude.toml --steps 30 --starts 2 --no-figures
+
+  vswim run configs/default.toml --out r   # interrupted with Ctrl-C (progress is saved) ...
+  vswim run configs/default.toml --resume r   # ... continues, and gives the same files
+
+The same config and seed give a byte-identical result.json (it holds no timestamps), also
+when the run was interrupted (Ctrl-C, SIGTERM or even SIGKILL) and resumed.
+exit status: 0 success (also when an [expect] check fails: look for FAILED), 2 usage or
+configuration error (nothing is written; also a --resume whose checkpoint is missing or was
+written for another config), 1 other failure (e.g. no feasible starting point, or every start
+failed), 130 interrupted by SIGINT (143: SIGTERM) after saving a checkpoint."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``vswim run``."""
+    add_output_options(parser)
+    parser.add_argument(
+        "--steps",
+        metavar="N",
+        type=positive_int,
+        help="the most optimiser steps per start (overrides [optimiser] steps)",
+    )
+    parser.add_argument(
+        "--starts",
+        metavar="N",
+        type=positive_int,
+        help="number of starting points (overrides [optimiser] starts)",
+    )
+    parser.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the interrupted run whose output folder is DIR from DIR/"
+        f"{checkpoint.NAME} (CONFIG must be the same; the run's --steps, --starts and "
+        "--no-figures are taken from the checkpoint) and write the results to DIR",
+    )
+    parser.add_argument(
+        "--checkpoint-every",
+        metavar="SECONDS",
+        type=non_negative_float,
+        default=CHECKPOINT_SECONDS,
+        help=f"seconds between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: after every "
+        "step); one is also written after the start, on SIGINT or SIGTERM, and at the end",
+    )
+
+
+class _Progress:
+    """A tqdm bar on stderr (quiet unless stderr is a terminal), advanced once per step."""
+
+    def start(self, *, done: int, total: int, starts: int, symbol: str) -> None:
+        self.starts, self.symbol = starts, symbol
+        self.bar = tqdm(
+            total=total, desc="optimising", unit="step", file=sys.stderr, disable=None,
+            dynamic_ncols=True,
+        )  # fmt: skip
+        if done:
+            self.bar.update(done)
+
+    def update(self, best: float, active: int) -> None:
+        self.bar.set_postfix_str(
+            f"best {self.symbol} = {best:.8g}, {active}/{self.starts} starts running",
+            refresh=False,
+        )
+        self.bar.update(1)
+
+    def close(self) -> None:
+        """End the bar; when every start stopped early, at 100% of the steps taken."""
+        if self.bar.n < (self.bar.total or 0):
+            self.bar.total = self.bar.n
+            self.bar.refresh()
+        self.bar.close()
+
+
+def _warn(text: str) -> None:
+    print(f"vswim: warning: {text}", file=sys.stderr)
+
+
+def command(args: argparse.Namespace) -> int:
+    """``vswim run``: :func:`vswim.app.run.run` with a progress bar, checkpoints and signal
+    handling, then the summary on stdout and a ``FAILED`` line on stderr for each failed
+    ``[expect]`` check."""
+    done = run(
+        args.config,
+        args.out,
+        steps=args.steps,
+        starts=args.starts,
+        no_figures=args.no_figures,
+        resume=args.resume,
+        checkpoint_every=args.checkpoint_every,
+        progress=_Progress(),
+        warn=_warn,
+        handle_signals=True,
+    )
+    _print_summary(args.config, done.config, done.problem, done.payload, done.out)
+    return EXIT_OK
+
+
+def _print_summary(
+    config_path: str,
+    cfg: Config,
+    problem: objectives.Problem,
+    payload: Mapping[str, Any],
+    out: Path,
+) -> None:
+    kind = problem.objective
+    objective = objectives.kinds.get(kind)
+    symbol, unit = objective.label, objective.unit
+    history = payload["history"]
+    starts = history["starts"]
+    n_conv = sum(s["converged"] for s in starts)
+    n_fail = sum(s["failed"] for s in starts)
+    robot = payload["robot"]
+    lines = [
+        f"vswim run {config_path}",
+        f"  problem     {kind} over a {problem.stroke} stroke"
+        + (
+            f", {problem.budget} budget {payload['objective']['budget_value']:.6g}"
+            if problem.budget
+            else ""
+        )
+        + (f", geometry {', '.join(problem.geometry)} free" if problem.geometry else ""),
+        f"  optimiser   {cfg.optimiser.name}, {len(starts)} start(s): {n_conv} converged, "
+        f"{n_fail} failed, {history['steps_taken']} steps; best is start {history['best_start']}",
+        f"  result      {symbol} = {payload['scaled_value']:.7g}  (unit {unit} = "
+        f"{payload['objective']['scale']:.4g})",
+    ]
+    geometry = robots.get(robot["kind"]).geometry
+    if geometry:
+        lines.append("  robot       " + ", ".join(f"{k} = {robot[k]:.7g}" for k in geometry))
+    stroke = payload["stroke"]
+    if "theta" in stroke:
+        lines.append(
+            f"  stroke      theta = {stroke['theta']:.9g}, amplitudes "
+            f"{stroke['amplitudes'][0]:.6g}, {stroke['amplitudes'][1]:.6g}"
+        )
+    lines += [
+        f"  drift       V = {payload['drift']:.6e} L omega",
+        f"  power       P = {payload['power']:.6e} (6 pi eta R_char L^2 omega^2)",
+        f"  efficiency  E = 3 V^2 / P = {payload['efficiency']:.6e}",
+    ]
+    ref = payload["analytic"]
+    if ref is not None:
+        rel = ref["relative_difference"]
+        rel_text = f"{rel:+.3e}" if rel is not None else "undefined"
+        lines.append(
+            f"  analytic    {ref['value'] / payload['objective']['scale']:.7g} ({ref['formula']}); "
+            f"relative difference {rel_text}"
+        )
+        if "theta_shift" in ref:
+            lines.append(
+                f"              theta - theta_analytic = {ref['theta_shift']:+.3e} rad "
+                f"(analytic theta = {ref['theta']:.9g})"
+            )
+        if "gain_over_equal_split" in ref:
+            equal = ref["equal_split_value"] / payload["objective"]["scale"]
+            lines.append(
+                f"              free split gains {ref['gain_over_equal_split']:+.3%} over the "
+                f"paper's equal amplitudes ({equal:.7g} at the same norm, small amplitude)"
+            )
+    for key, check in payload["expect"].items():
+        got = check["got"]
+        got_text = f"{got:.7g}" if got is not None else "unavailable"
+        verdict = "ok" if check["ok"] else "FAILED"
+        target = (
+            f"<= {check['atol']:.3g}"
+            if key == "analytic_relative"
+            else f"{check['expected']:.7g} +- {check['atol']:.3g}"
+        )
+        lines.append(f"  expect      {key}: {got_text}, expected {target}: {verdict}")
+    lines.append(f"  wrote       {out}/: {', '.join(payload['files'])}")
+    print("\n".join(lines))
+    for key, check in payload["expect"].items():
+        if not check["ok"]:
+            print(
+                f"vswim: FAILED expectation [expect] {key}: got {check['got']}, expected "
+                f"{check['expected']} within {check['atol']}",
+                file=sys.stderr,
+            )
