@@ -1,6 +1,6 @@
 # Two commands set everything up on a fresh machine with Python 3.11:
 #   make run    optimises configs/default.toml (results in results/default)
-#   make test   runs the test suite
+#   make test   runs the linters (ruff, mypy) and the test suite
 #   make bench  runs the performance benchmarks (table on stdout, benchmarks/results.json)
 PYTHON ?= python3
 VENV := .venv
@@ -24,6 +24,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests notebooks benchmarks
+	$(BIN)/mypy src
 	$(BIN)/python -m pytest -q
 
 test-all: $(STAMP)
@@ -35,6 +36,7 @@ bench: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests notebooks benchmarks
+	$(BIN)/mypy src
 	$(BIN)/ruff format --check src tests
 
 clean:

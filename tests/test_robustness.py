@@ -43,7 +43,7 @@ def coupling_norm(Phi: float, rho: float) -> float:
     """``kappa = || D^-1/2 C D^-1/2 ||_2`` for the paper's resistance ``R = D - delta C`` at the
     reference shape (``l = 1``, ``phi = Phi``), from eq. forces-Stokes: ``D = diag(R_nu)``,
     ``C_nu,mu = R_nu R_mu (I + n n^T) / r``. Written out here from the geometry, not taken
-    from :mod:`vswim.hydrodynamics`.
+    from :mod:`vswim.hydro`.
 
     The drift is the period mean of ``U_x``, which solves the force-free balance with
     ``R = D - delta C``; expanding ``(D - delta C)^-1`` in powers of ``delta`` (a Neumann series

@@ -48,8 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """``vswim reproduce``: :func:`vswim.report.write_report`, then the files written."""
-    from vswim.report import write_report
+    """``vswim reproduce``: :func:`vswim.paper.report.write_report`, then the files written."""
+    from vswim.paper.report import write_report
 
     if not args.out:
         raise UsageError("--out DIR must not be empty")
