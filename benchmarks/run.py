@@ -49,7 +49,8 @@ import baselines  # noqa: E402
 import problems  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim.dynamics import instantaneous_general, mirror_instantaneous  # noqa: E402
+from vswim.balance import instantaneous_general  # noqa: E402
+from vswim.robots.v import mirror_instantaneous  # noqa: E402
 from vswim.stroke import synthesise  # noqa: E402
 
 CHECK_RTOL = 1e-11  # the drift is a ~1e-3 fraction of the velocities it averages
