@@ -9,7 +9,7 @@ per period) on an N x N grid (default 512 x 512 = 262144 points in chunks of 819
 own subprocess. Both subprocesses are started, compile and run the sweep once to warm up, then
 take turns, one run each, ``--pairs`` times (the one waiting is idle), so that load from other
 users of the machine hits both alike and every 2-device run has a 1-device run next to it. A
-run is the whole sweep (:func:`vswim.sweep.run_sweep`, figures off) and its rate is the points
+run is the whole sweep (:func:`vswim.app.sweep.run_sweep`, figures off) and its rate is the points
 per second of its chunk phase (``run.seconds`` of sweep.json: chunks evaluated under
 ``jit(vmap)``, sharded over the devices, and written; compilation excluded).
 
@@ -57,7 +57,7 @@ def _worker(side: int, chunk: int) -> None:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from vswim import sweep
+    from vswim.app import sweep
 
     doc = tomllib.loads(CONFIG.read_text())
     doc["sweep"]["chunk"] = chunk

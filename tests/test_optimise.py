@@ -10,11 +10,14 @@ import vswim.optimise as optimise_module
 from vswim import analytic, checkpoint, objectives
 from vswim.objectives import Problem, decode, random_parameters
 from vswim.optimise import (
+    FAILURES,
+    Failure,
     LoopState,
     OptimisationError,
     Optimiser,
     _step,
     optimise,
+    optimise_batch,
     state_template,
 )
 
@@ -260,7 +263,8 @@ def poison(monkeypatch):
     ``vswim.optimise``); compiled steps are dropped before and after."""
 
     def clear():
-        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all):
+        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all,
+                   optimise_module.optimise_batch):  # fmt: skip
             fn.clear_cache()
 
     def install(fn):
@@ -383,3 +387,64 @@ def test_iterate_that_makes_spheres_overlap_is_refused(poison, name):
     ev = objectives.evaluate(pb, jax.tree_util.tree_map(lambda x: x[0], state.params))
     assert 0 < float(ev.clearance) < 0.5 and np.isfinite(float(ev.loss))
     assert np.isfinite(state.loss_history).all()
+
+
+# --- one optimiser, two drivers ---------------------------------------------------------------
+
+
+def test_failure_codes_name_their_reasons():
+    assert [int(f) for f in Failure] == list(range(7))
+    assert Failure(3).message == "the spheres overlap (clearance <= 0)"
+    assert Failure.NONE.message == ""
+    assert tuple(f.message for f in Failure) == FAILURES
+
+
+def _host_steps(states: list[LoopState]) -> np.ndarray:
+    """Updates each start took in the host driver: the steps it entered still active."""
+    return np.sum([~(s.failed | s.converged) for s in states[:-1]], axis=0)
+
+
+_CLOSED_V = dict(robot=vswim.VRobot(0.5, 1.0, 0.3), eps=0.05, objective="drift", stroke="phase",
+                 geometry=("Phi",), Phi_bounds=(0.05, 3.0))  # fmt: skip
+DRIVER_CASES = {
+    # L-BFGS, some starts converging by gtol or rtol, some by two refused steps
+    "lbfgs": (FOURIER, None, Optimiser("lbfgs", steps=40)),
+    # Adam, every start converging by gtol after 140-180 steps
+    "adam": (PHASE, None, Optimiser("adam", steps=300, learning_rate=0.1, gtol=1e-6)),
+    # a start that is infeasible from the outset (the closed V overlaps) next to a good one
+    "infeasible start": (
+        _CLOSED_V, {"theta": jnp.array([0.0, 0.0]), "Phi": jnp.array([-6.0, 0.0])},
+        Optimiser("lbfgs", steps=20),
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(DRIVER_CASES))
+def test_batch_driver_reaches_the_host_driver_optimum(case):
+    kwargs, params, optimiser = DRIVER_CASES[case]
+    pb = make(**kwargs)
+    if params is None:
+        params = random_parameters(pb, jax.random.key(3), 3)
+    states: list[LoopState] = []
+    host = optimise(pb, params, optimiser, on_step=states.append)
+    batch = optimise_batch(pb, params, optimiser)
+    for a, b in zip(jax.tree.leaves(batch.params), jax.tree.leaves(host.params), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(batch.value, host.state.value, rtol=0, atol=1e-10)
+    good = ~host.failed
+    np.testing.assert_allclose(
+        np.asarray(batch.evaluation.loss)[good], np.asarray(host.evaluation.loss)[good],
+        rtol=0, atol=1e-10,
+    )  # fmt: skip
+    assert int(batch.best) == host.best
+    np.testing.assert_array_equal(batch.converged, host.converged)
+    np.testing.assert_array_equal(batch.failed, host.failed)
+    np.testing.assert_array_equal(batch.failure, host.failure)
+    np.testing.assert_array_equal(batch.failure_step, host.failure_step)
+    np.testing.assert_array_equal(batch.edge, host.state.edge)
+    np.testing.assert_array_equal(batch.steps, _host_steps(states))
+    assert int(np.max(batch.steps)) == host.steps_taken
+    if case in ("lbfgs", "adam"):
+        assert host.converged.all() and host.steps_taken < optimiser.steps
+    if case == "infeasible start":
+        assert host.failed.tolist() == [True, False] and host.failure[0] == Failure.OVERLAP

@@ -1,4 +1,4 @@
-"""vswim.sweep: layout of grids and random samples, strict sweep configs, the paper's drift map
+"""vswim.app.sweep: layout of grids and random samples, strict sweep configs, the paper's drift map
 against the closed form U(Phi, rho) to the asymptotic error, two processes under
 jax.distributed against one, an interrupted (killed) sweep resumed against an uninterrupted
 one, memory bounded by the chunk size, the optimisation mode, and the command line."""
@@ -22,8 +22,8 @@ import pytest
 
 import vswim
 from _cli import run_cli
-from vswim import sweep
-from vswim.config import ConfigError
+from vswim.app import sweep
+from vswim.app.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -196,7 +196,7 @@ def _map_error(result: sweep.SweepResult, eps: float, delta: float):
 
 
 def _check_paper_extrema(summary: dict, tol: float) -> None:
-    """DESIGN.md §3: max V = 0.47 eps^2 delta at Phi = pi/2, rho = 0.27; min -0.26 at
+    """docs/model.md §3: max V = 0.47 eps^2 delta at Phi = pi/2, rho = 0.27; min -0.26 at
     Phi = 0.69, rho = 1.65 (or its mirror pi - 0.69), each to one unit of the last printed
     digit (``tol`` on the locations, for the grid's resolution)."""
     top, bottom = summary["max"]["refined"], summary["min"]["refined"]
@@ -408,7 +408,7 @@ def test_ten_million_point_sweep_runs_within_two_gigabytes(tmp_path):
     doc["sweep"]["axes"]["Phi"]["num"], doc["sweep"]["axes"]["rho"]["num"] = 3200, 3125
     config = _write_config(tmp_path / "big.toml", doc)
     script = (
-        "import resource, sys; from vswim.cli import main; status = main(sys.argv[1:]); "
+        "import resource, sys; from vswim.app.cli import main; status = main(sys.argv[1:]); "
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(status)"
     )
     argv = ["sweep", str(config), "--out", str(tmp_path / "big"), "--quiet"]

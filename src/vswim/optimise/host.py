@@ -1,12 +1,16 @@
-"""Gradient-based optimisation of a :class:`~vswim.objectives.Problem` from many starts at once.
+"""The host driver: :func:`optimise` runs the optimiser from many starts at once in a Python
+loop, with a progress callback, a callback after every step (checkpoints), resumption and the
+whole history.
 
-One jitted step, vmapped over the starts, advances every start by one optax update (Adam, or
-L-BFGS with a zoom line search); the Python loop around it only records the history and decides
-convergence, so nothing recompiles inside the loop. A start stops when the gradient norm of the
-scaled loss falls below ``gtol``, or when the loss has changed by less than ``rtol`` (relative)
-over each of the last ``patience`` steps. An L-BFGS step that would go uphill (a failed line
-search) is refused and the method restarted from the current point; a second refusal in a row
-ends the start as converged (no descent direction found).
+Contract. Every step is one call of the compiled update :func:`vswim.optimise.step._step`
+(vmapped over the starts, compiled once per method: nothing recompiles inside the loop),
+followed by the stopping rules :func:`vswim.optimise.step.advance` on the step's outputs, the
+same rules the batch driver (:func:`vswim.optimise.optimise_batch`) applies inside its
+``while_loop``. A start stops when the gradient norm of the scaled loss falls below ``gtol``,
+or when the loss has changed by less than ``rtol`` (relative) over each of the last
+``patience`` steps. An L-BFGS step that would go uphill (a failed line search) is refused and
+the method restarted from the current point; a second refusal in a row ends the start as
+converged (no descent direction found).
 
 Bad iterates. The loss is ``+inf`` wherever spheres touch, an arm is not positive or the
 V-robot's angle leaves ``(0, pi)`` (:func:`~vswim.objectives.evaluate`), so the L-BFGS line
@@ -14,9 +18,9 @@ search treats those points, like non-finite ones, as outside the domain and shor
 (a start that ends pressed against such a region is flagged ``edge``). Should an update still
 land on a point whose loss or gradient is not finite, or that is infeasible (Adam has no line
 search), that start is frozen at its last good iterate and reported as failed, with the step
-and the reason (:data:`FAILURES`); its history keeps the last good values, so nothing
-non-finite is ever reported as a result. If every start fails, :func:`optimise` raises
-:class:`OptimisationError` carrying the last good state.
+and the reason (a :class:`~vswim.optimise.Failure`); its history keeps the last good values,
+so nothing non-finite is ever reported as a result. If every start fails, :func:`optimise`
+raises :class:`OptimisationError` carrying the last good state.
 
 Resuming. The loop is a deterministic function of its :class:`LoopState`: the same state, fed
 back through ``resume=``, continues the run bit for bit (same compiled step, same inputs), so
@@ -27,7 +31,6 @@ run. :func:`optimise` hands the state to ``on_step`` after the start and after e
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -36,84 +39,29 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
-from vswim.objectives import Evaluation, Problem, evaluate, loss
+from vswim.objectives import Evaluation, Problem
+from vswim.optimise.step import (
+    Failure,
+    Optimiser,
+    Rules,
+    Status,
+    _evaluate_all,
+    _start,
+    _step,
+    advance,
+    initial_status,
+    is_active,
+)
 
 __all__ = [
-    "FAILURES",
-    "OPTIMISERS",
     "LoopState",
     "OptimisationError",
     "OptimisationResult",
-    "Optimiser",
     "StepReport",
     "optimise",
     "state_template",
 ]
-
-OPTIMISERS: tuple[str, ...] = ("lbfgs", "adam")
-
-#: Why a start was frozen on a bad iterate, indexed by :attr:`LoopState.failure` (0: it was not).
-FAILURES: tuple[str, ...] = (
-    "",
-    "the objective is not finite",
-    "the gradient is not finite",
-    "the spheres overlap (clearance <= 0)",
-    "an arm length is not positive",
-    "the angle phi leaves (0, pi)",
-    "the model is not dissipative here (its resistance is not positive definite)",
-)
-
-
-@dataclasses.dataclass(frozen=True)
-class Optimiser:
-    """Optimiser settings.
-
-    Attributes:
-        name: ``"lbfgs"`` (optax L-BFGS, zoom line search) or ``"adam"``.
-        learning_rate: Adam's step size (L-BFGS chooses its own by line search).
-        steps: the most updates per start.
-        gtol: stop a start when ``|grad loss| <= gtol`` (loss scaled to order one).
-        rtol: stop a start when ``|loss_k - loss_{k-1}| <= rtol * |loss_k|`` for ``patience``
-            consecutive steps.
-        patience: see ``rtol``.
-        memory: L-BFGS history size.
-    """
-
-    name: str = "lbfgs"
-    learning_rate: float = 0.05
-    steps: int = 200
-    gtol: float = 1e-9
-    rtol: float = 1e-13
-    patience: int = 5
-    memory: int = 10
-
-    def __post_init__(self) -> None:
-        if self.name not in OPTIMISERS:
-            raise ValueError(f"optimiser name must be one of {OPTIMISERS}, got {self.name!r}")
-        for field in ("learning_rate", "gtol", "rtol"):
-            if not getattr(self, field) > 0:
-                raise ValueError(f"optimiser {field} must be > 0, got {getattr(self, field)!r}")
-        for field in ("steps", "patience", "memory"):
-            if not (isinstance(getattr(self, field), int) and getattr(self, field) >= 1):
-                raise ValueError(f"optimiser {field} must be an integer >= 1")
-
-    @property
-    def method(self) -> tuple[str, float, int]:
-        """What the compiled update depends on (the stopping rules do not)."""
-        return (self.name, self.learning_rate, self.memory)
-
-    def transformation(self) -> optax.GradientTransformationExtraArgs:
-        """The optax transformation these settings describe."""
-        return _transformation(self.method)
-
-
-def _transformation(method: tuple[str, float, int]) -> optax.GradientTransformationExtraArgs:
-    name, learning_rate, memory = method
-    if name == "adam":
-        return optax.adam(learning_rate)
-    return optax.lbfgs(memory_size=memory)
 
 
 class StepReport(NamedTuple):
@@ -143,7 +91,8 @@ class LoopState(NamedTuple):
         failed, converged: per start, as in :class:`OptimisationResult`.
         quiet: consecutive steps whose relative loss change was at most ``rtol``.
         stalls: consecutive refused (uphill) L-BFGS steps.
-        failure: index into :data:`FAILURES` of why each start was frozen (0: it was not).
+        failure: the :class:`~vswim.optimise.Failure` code of why each start was frozen (0:
+            it was not).
         failure_step: the step whose update was refused for that reason (-1: none).
         edge: whether the last update of each start ended against the edge of the domain:
             its L-BFGS line search met a non-finite or infeasible point at every trial step
@@ -165,14 +114,20 @@ class LoopState(NamedTuple):
     failure_step: np.ndarray
     edge: np.ndarray
 
+    @property
+    def status(self) -> Status:
+        """The per-start flags and counters of the stopping rules."""
+        return Status(self.failed, self.converged, self.quiet, self.stalls, self.failure,
+                      self.failure_step, self.edge)  # fmt: skip
+
     def failures(self, origins: Sequence[str] | None = None) -> list[str]:
         """One phrase per failed start: ``"start 1 at step 7: the gradient is not finite"``."""
         out = []
         for b in np.flatnonzero(self.failed):
-            name = f"start {b}" + (f" ({origins[b]})" if origins is not None else "")
+            name = f"start {b}" + (f" ({origins[int(b)]})" if origins is not None else "")
             step = int(self.failure_step[b])
             where = "at its starting point" if step == 0 else f"at step {step}"
-            out.append(f"{name} {where}: {FAILURES[int(self.failure[b])]}")
+            out.append(f"{name} {where}: {Failure(int(self.failure[b])).message}")
         return out
 
 
@@ -220,109 +175,6 @@ class OptimisationError(FloatingPointError):
         self.state = state
 
 
-def _tree_where(mask: jax.Array, new: Any, old: Any) -> Any:
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(mask, a, b), new, old)
-
-
-def _measure(problem: Problem, params):
-    """Scaled loss, its gradient and norm, and the verdict on the iterate (:func:`_verdict`)."""
-
-    def scaled(p):
-        ev = evaluate(problem, p)
-        return ev.loss, ev
-
-    (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
-    gnorm = optax.tree.norm(grad)
-    return value, grad, gnorm, _verdict(value, gnorm, ev)
-
-
-def _verdict(value: jax.Array, gnorm: jax.Array, ev: Evaluation) -> jax.Array:
-    """0 for a good iterate (finite loss and gradient, spheres apart, arms positive, the angle
-    in ``(0, pi)``, a dissipative model), else the index into :data:`FAILURES` of what is wrong
-    (infeasibility first: it makes the loss ``+inf``)."""
-    feasible = (ev.clearance > 0) & (ev.min_arm > 0) & (ev.angle_margin > 0) & ev.dissipative
-    good = jnp.isfinite(value) & jnp.isfinite(gnorm) & feasible
-    reason = jnp.select(
-        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~ev.dissipative,
-         ~jnp.isfinite(value), ~jnp.isfinite(gnorm)],
-        [4, 5, 3, 6, 1, 2],
-        default=1,
-    )  # fmt: skip
-    return jnp.where(good, 0, reason).astype(jnp.int32)
-
-
-def _strong(tree: Any) -> Any:
-    """``tree`` without weak types, so that the state a step returns has the types it took
-    (optax's line-search state starts weakly typed, which would compile the step twice)."""
-    return jax.tree_util.tree_map(
-        lambda x: jax.lax.convert_element_type(x, jnp.result_type(x)), tree
-    )
-
-
-@functools.partial(jax.jit, static_argnames="method")
-def _start(problem: Problem, params, method: tuple[str, float, int]):
-    def one(p):
-        value, grad, gnorm, verdict = _measure(problem, p)
-        return _strong(_transformation(method).init(p)), value, grad, gnorm, verdict
-
-    return jax.vmap(one)(params)
-
-
-@functools.partial(jax.jit, static_argnames="method")
-def _step(problem: Problem, params, state, value, grad, active, method: tuple[str, float, int]):
-    """One update of every start; starts that are inactive, or whose update lands on a
-    non-finite or infeasible iterate, keep their parameters (and get a non-zero verdict)."""
-    opt = _transformation(method)
-
-    def one(params, state, value, grad, active):
-        if method[0] == "lbfgs":
-            updates, new_state = opt.update(
-                grad, state, params, value=value, grad=grad,
-                value_fn=functools.partial(loss, problem),
-            )  # fmt: skip
-        else:
-            updates, new_state = opt.update(grad, state, params)
-        new_params = optax.apply_updates(params, updates)
-        if method[0] == "lbfgs":
-            # the line search has already evaluated the loss and its gradient at new_params
-            new_value = optax.tree.get(new_state, "value")
-            new_grad = optax.tree.get(new_state, "grad")
-            new_gnorm = optax.tree.norm(new_grad)
-            verdict = _verdict(new_value, new_gnorm, evaluate(problem, new_params))
-            # zoom marks a last trial outside the domain (non-finite) by an infinite error
-            info = optax.tree.get(new_state, "info")
-            edge = jnp.isinf(info.decrease_error) & (info.num_linesearch_steps > 0)
-        else:
-            new_value, new_grad, new_gnorm, verdict = _measure(problem, new_params)
-            edge = jnp.zeros((), dtype=bool)
-        new_ok = verdict == 0
-        # a line search that fails may return an uphill step: refuse it and restart the
-        # method from the current point (for L-BFGS: forget the curvature pairs)
-        # (Adam is not a descent method: its steps are taken as they come)
-        downhill = (new_value <= value + 1e-13 * jnp.abs(value)) | (method[0] != "lbfgs")
-        move = active & new_ok & downhill
-        restart = active & new_ok & ~downhill
-        new_state = _tree_where(restart, _strong(opt.init(params)), new_state)
-        return (
-            _tree_where(move, new_params, params),
-            _tree_where(move | restart, new_state, state),
-            jnp.where(move, new_value, value),
-            _tree_where(move, new_grad, grad),
-            jnp.where(move, new_gnorm, optax.tree.norm(grad)),
-            move,
-            restart,
-            jnp.where(active, verdict, 0),
-            active & edge,
-        )
-
-    return jax.vmap(one)(params, state, value, grad, active)
-
-
-@jax.jit
-def _evaluate_all(problem: Problem, params) -> Evaluation:
-    return jax.vmap(lambda p: evaluate(problem, p))(params)
-
-
 def state_template(
     problem: Problem, params: dict[str, jax.Array], optimiser: Optimiser, step: int
 ) -> LoopState:
@@ -339,9 +191,10 @@ def state_template(
         return jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype if np.isscalar(x) else x.dtype)
 
     (starts,) = value.shape
-    rows = jax.ShapeDtypeStruct((step + 1, starts), value.dtype)
-    flags = jax.ShapeDtypeStruct((starts,), np.bool_)
-    counts = jax.ShapeDtypeStruct((starts,), np.int64)
+    # (a template: shapes and dtypes where the state holds arrays)
+    rows: Any = jax.ShapeDtypeStruct((step + 1, starts), value.dtype)
+    flags: Any = jax.ShapeDtypeStruct((starts,), np.bool_)
+    counts: Any = jax.ShapeDtypeStruct((starts,), np.int64)
     params_spec = jax.tree_util.tree_map(spec, params)
     return LoopState(
         step=step,
@@ -361,38 +214,46 @@ def state_template(
     )
 
 
-def _initial_state(problem: Problem, params, optimiser: Optimiser) -> LoopState:
+#: The default settings (an :class:`Optimiser` is immutable).
+_DEFAULT = Optimiser()
+
+
+def _host(status: Status) -> Status:
+    """``status`` as NumPy arrays (booleans, and ``int64`` counters and codes), as
+    :class:`LoopState` holds and :mod:`vswim.checkpoint` stores them."""
+    flags = ("failed", "converged", "edge")
+    return Status(**{
+        name: np.array(x, dtype=bool if name in flags else np.int64)
+        for name, x in status._asdict().items()
+    })  # fmt: skip
+
+
+@functools.partial(jax.jit, static_argnames="rules")
+def _advance(
+    status: Status, step: int, active: Any, previous: Any, out: Any, rules: Rules
+) -> Status:
+    """:func:`~vswim.optimise.step.advance`, compiled (one call per step, not one per rule)."""
+    return advance(status, step, active, previous, out, rules)
+
+
+def _initial_state(problem: Problem, params: Any, optimiser: Optimiser) -> LoopState:
     opt_state, value, grad, gnorm, verdict = _start(problem, params, optimiser.method)
-    verdict = np.asarray(verdict, dtype=np.int64)
-    if not (verdict == 0).any():
+    status = _host(initial_status(verdict, gnorm, optimiser.rules))
+    if status.failed.all():
         raise OptimisationError(
             "no starting point has a finite objective and gradient with the spheres apart and "
             "arms positive; check eps, delta and the geometry bounds"
         )
-    failed = verdict != 0
-    starts = failed.shape[0]
     return LoopState(
-        step=0,
-        params=params,
-        opt_state=opt_state,
-        value=value,
-        grad=grad,
-        loss_history=np.asarray(value)[None],
-        grad_norm_history=np.asarray(gnorm)[None],
-        failed=failed,
-        converged=~failed & (np.asarray(gnorm) <= optimiser.gtol),
-        quiet=np.zeros(starts, dtype=np.int64),
-        stalls=np.zeros(starts, dtype=np.int64),
-        failure=verdict,
-        failure_step=np.where(failed, 0, -1).astype(np.int64),
-        edge=np.zeros(starts, dtype=bool),
-    )
+        0, params, opt_state, value, grad, np.asarray(value)[None], np.asarray(gnorm)[None],
+        *status,
+    )  # fmt: skip
 
 
 def optimise(
     problem: Problem,
     params: dict[str, jax.Array],
-    optimiser: Optimiser = Optimiser(),
+    optimiser: Optimiser = _DEFAULT,
     *,
     progress: Callable[[StepReport], None] | None = None,
     resume: LoopState | None = None,
@@ -430,41 +291,23 @@ def optimise(
     losses[: state.step + 1] = state.loss_history
     gnorms[: state.step + 1] = state.grad_norm_history
     params, opt_state, value, grad = state.params, state.opt_state, state.value, state.grad
-    failed, converged, quiet, stalls = state.failed, state.converged, state.quiet, state.stalls
-    failure, failure_step, edge = state.failure, state.failure_step, state.edge
+    status = state.status
     for k in range(state.step + 1, optimiser.steps + 1):
-        active = ~(failed | converged)
+        active = is_active(status)
         if not active.any():
             break
-        params, opt_state, value, grad, gnorm, moved, restarted, verdict, edge_k = _step(
-            problem, params, opt_state, value, grad, jnp.asarray(active), optimiser.method
-        )
-        loss_k, gnorm_k = np.asarray(value), np.asarray(gnorm)
-        moved, restarted = np.asarray(moved), np.asarray(restarted)
-        verdict = np.asarray(verdict, dtype=np.int64)
-        frozen = active & (verdict != 0)
-        failed = failed | frozen
-        failure = np.where(frozen, verdict, failure)
-        failure_step = np.where(frozen, k, failure_step)
-        edge = np.where(active, np.asarray(edge_k), edge)
-        # a second restart in a row: the line search cannot improve on this point
-        stalls = np.where(active & restarted, stalls + 1, 0)
-        converged = converged | (active & (stalls >= 2))
-        with np.errstate(invalid="ignore"):  # inf - inf of a start frozen at step 0
-            change = np.abs(loss_k - losses[k - 1]) <= optimiser.rtol * np.abs(loss_k)
-        quiet = np.where(active & change, quiet + 1, 0)
-        converged = converged | (
-            active & moved & ((gnorm_k <= optimiser.gtol) | (quiet >= optimiser.patience))
-        )
+        out = _step(problem, params, opt_state, value, grad, jnp.asarray(active), optimiser.method)
+        status = _host(_advance(status, k, active, losses[k - 1], out, optimiser.rules))
+        params, opt_state, value, grad = out.params, out.state, out.value, out.grad
+        loss_k, gnorm_k = np.asarray(out.value), np.asarray(out.gnorm)
         losses[k], gnorms[k] = loss_k, gnorm_k
         state = LoopState(
-            k, params, opt_state, value, grad, losses[: k + 1], gnorms[: k + 1],
-            failed, converged, quiet, stalls, failure, failure_step, edge,
-        )  # fmt: skip
+            k, params, opt_state, value, grad, losses[: k + 1], gnorms[: k + 1], *status
+        )
         if progress is not None:
-            good = ~failed
+            good = ~status.failed
             best = float(loss_k[good].min()) if good.any() else math.inf
-            progress(StepReport(k, loss_k, gnorm_k, ~(failed | converged), best))
+            progress(StepReport(k, loss_k, gnorm_k, is_active(status), best))
         if on_step is not None:
             on_step(state)
     if state.failed.all():

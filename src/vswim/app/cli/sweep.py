@@ -1,0 +1,180 @@
+"""``vswim sweep``: the arguments of a parameter sweep, and what is printed about it; the
+sweep itself is :func:`vswim.app.sweep.run_sweep`.
+
+Contract. :func:`add_arguments` declares the options, :func:`command` runs the sweep they
+describe (starting :mod:`jax.distributed` when asked) and prints :func:`summary_lines` and the
+files written; it returns the exit status, and raises
+:class:`~vswim.app.config.ConfigError` or :class:`~vswim.app.sweep.SweepUsageError` for a
+usage error (exit status 2, reported by the caller).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from vswim.app.cli._common import non_negative_int, positive_int
+from vswim.app.sweep import (
+    ChunkReport,
+    SweepResult,
+    SweepUsageError,
+    initialise_distributed,
+    load_sweep,
+    run_sweep,
+)
+
+__all__ = [
+    "DESCRIPTION",
+    "EPILOG",
+    "add_arguments",
+    "command",
+    "non_negative_int",
+    "positive_int",
+    "summary_lines",
+]
+
+DESCRIPTION = """\
+Sweep a grid or random sample over Phi, rho, theta, eps, delta and the hydrodynamic model.
+At every point either simulate the configured stroke ([sweep] mode = "evaluate") or optimise
+the stroke of [objective] from [optimiser] starts starting points ("optimise"). The work is cut
+into chunks of [sweep] chunk points, each evaluated under jax.jit(jax.vmap(...)) sharded over
+this process's devices; under jax.distributed each process takes every P-th chunk. Every
+finished chunk is written atomically to DIR/chunks/; --resume skips the chunks already there.
+Memory stays bounded by the chunk size, whatever the number of points.
+
+CONFIG is a vswim config (the base point: [robot], [stroke], [model], [objective],
+[optimiser], [output]) with a [sweep] table:
+  [sweep]  mode = "evaluate" | "optimise"; kind = "grid" | "random"; points, seed (random);
+           chunk (default 8192 evaluate, 256 optimise)
+  [sweep.axes]  Phi, rho, theta, eps, delta = [values...] or {low, high, num, scale =
+           "linear" | "log"} (random: {low, high, scale}); model = ["paper", "oseen", "rpy"]
+`python -m pydoc vswim.app.sweep` has the details; configs/sweeps/*.toml are examples.
+
+Files written to DIR (each atomically; sweep.json last, marking a complete sweep):
+  sweep.npz   every per-point field with shape (models, *grid) or (models, points), the grid
+              values axis_<name>, the models (and a random sample's coordinates)
+  sweep.json  the axes, fields and their units, the extrema of the scaled drift or objective
+              per model, the base config with its defaults, timings, versions
+  *_map.png   maps with contours and the zero curve (V / (eps^2 delta), the exact-to-
+              asymptotic drift ratio, efficiency; optimise: the best value, the optimal
+              phase's shift from pi/2), the paper's extrema marked
+  chunks/     one chunk_NNNNNN.npz per chunk, and spec.json (kept for --resume)
+
+Progress: one line per chunk on stderr with the points per second achieved (--quiet: none).
+
+Several processes (one per host, or several on one host) share the work through
+jax.distributed: start the same command in every process with --coordinator HOST:PORT (the
+address of process 0), --num-processes P and --process-id I (or the environment variables
+JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES, JAX_PROCESS_ID; under Slurm or Open MPI just
+--distributed). DIR must be on a file system every process sees."""
+
+EPILOG = """\
+examples:
+  vswim sweep configs/sweeps/paper_map.toml --out results/map        # 10^6 points
+  vswim sweep configs/sweeps/paper_map.toml --out results/map --resume
+  XLA_FLAGS=--xla_force_host_platform_device_count=2 vswim sweep CONFIG   # 2 CPU devices
+  # two processes on one machine (each uses its own CPU devices):
+  vswim sweep CONFIG --out d --coordinator 127.0.0.1:12345 --num-processes 2 --process-id 0 &
+  vswim sweep CONFIG --out d --coordinator 127.0.0.1:12345 --num-processes 2 --process-id 1
+
+exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``vswim sweep``."""
+    parser.add_argument(
+        "config", metavar="CONFIG", help="sweep config file, e.g. configs/sweeps/paper_map.toml"
+    )
+    parser.add_argument(
+        "--out", metavar="DIR", help="output directory (overrides [output] dir of CONFIG)"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="keep the finished chunks in DIR, compute the rest"
+    )
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the PNG maps")
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="no per-chunk progress on stderr"
+    )
+    group = parser.add_argument_group("several processes (jax.distributed)")
+    group.add_argument(
+        "--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator service"
+    )
+    group.add_argument("--num-processes", metavar="P", type=positive_int, help="processes")
+    group.add_argument(
+        "--process-id", metavar="I", type=non_negative_int, help="this process, 0 .. P-1"
+    )
+    group.add_argument(
+        "--distributed",
+        action="store_true",
+        help="initialise jax.distributed from the cluster environment (Slurm, Open MPI, ...)",
+    )
+
+
+def _print_progress(report: ChunkReport) -> None:
+    """One line on stderr per chunk computed: its size, time and rate, and what is left."""
+    left = (report.todo - report.done) / report.rate if report.rate > 0 else math.inf
+    print(
+        f"sweep [process {report.process}]: chunk {report.chunk + 1}/{report.chunks} "
+        f"({report.model}): {report.points} points in {report.seconds:.3g} s, "
+        f"{report.rate:,.0f} points/s; {report.done}/{report.todo} points, "
+        f"{report.elapsed:.1f} s elapsed, ~{left:.0f} s left",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def command(args: argparse.Namespace) -> int:
+    """``vswim sweep``: start jax.distributed if asked, load CONFIG, run, print a summary.
+
+    Raises:
+        ConfigError: the config is invalid (exit status 2).
+        SweepUsageError: the output directory cannot take this sweep (exit status 2).
+    """
+    if args.out is not None and not args.out:
+        raise SweepUsageError("--out DIR must not be empty")
+    if None not in (args.num_processes, args.process_id) and args.process_id >= args.num_processes:
+        raise SweepUsageError("--process-id must be smaller than --num-processes")
+    initialise_distributed(args.coordinator, args.num_processes, args.process_id, args.distributed)
+    spec = load_sweep(args.config)
+    out = Path(args.out) if args.out is not None else Path(spec.base.output.dir)
+    figures = spec.base.output.figures and not args.no_figures
+    try:
+        result = run_sweep(
+            spec, out, resume=args.resume, figures=figures,
+            progress=None if args.quiet else _print_progress,
+        )  # fmt: skip
+    except OSError as err:
+        print(f"vswim: error: cannot write the sweep to {str(out)!r}: {err}", file=sys.stderr)
+        return 1
+    if result is None:
+        return 0
+    for line in summary_lines(result):
+        print(line)
+    for name in ("sweep.npz", *result.description["figures"], "sweep.json"):
+        print(f"wrote {out / name}")
+    return 0
+
+
+def summary_lines(result: SweepResult) -> list[str]:
+    """A few lines: points, time and rate of this run, and the extrema per model."""
+    d = result.description
+    run = d["run"]
+    rate = run["points"] / run["seconds"] if run["seconds"] > 0 else 0.0
+    lines = [
+        f"sweep: {d['points']} points in {d['chunks']} chunks, shape {tuple(d['shape'])}; "
+        f"this run computed {run['points']} points on process 0 in {run['seconds']:.2f} s "
+        f"({rate:,.0f} points/s; {run['processes']} process(es) x "
+        f"{run['devices_per_process']} device(s))"
+    ]
+    for row in d["summary"]:
+        for key in ("max", "min"):
+            if key in row:
+                at = ", ".join(f"{k} = {v:.6g}" for k, v in row[key]["at"].items())
+                lines.append(
+                    f"  {row['model']}: {key} {row['scaled']} = {row[key]['value']:.6g} at {at}"
+                )
+        if row["infeasible"]:
+            lines.append(f"  {row['model']}: {row['infeasible']} infeasible points (masked)")
+    return lines
