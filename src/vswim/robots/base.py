@@ -120,6 +120,16 @@ class Robot(abc.ABC):
         del model
         return ""
 
+    def phase_optimum(
+        self, objective: str, eps: jax.Array, model: Model
+    ) -> tuple[jax.Array, jax.Array] | None:
+        """``(value, theta)``: the small-amplitude optimum of the paper's phase problem (the
+        harmonic stroke ``q~_1 = cos(tau)``, ``q~_2 = cos(tau - theta)`` with ``theta`` free)
+        for ``objective`` (``"drift"`` or ``"efficiency"``), traceable in every parameter;
+        ``None`` where no closed form is known."""
+        del objective, eps, model
+        return None
+
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
         """The small-amplitude optimum of ``problem`` at this robot's geometry, where one is
         known (see :func:`vswim.objectives.asymptotic_reference`); ``None`` otherwise."""

@@ -119,6 +119,22 @@ class VRobot(Robot):
             formula += " x 1/2 for the physical Oseen coupling delta/2"
         return formula
 
+    def phase_optimum(
+        self, objective: str, eps: jax.Array, model: Model
+    ) -> tuple[jax.Array, jax.Array] | None:
+        """Drift: ``V = eps^2 delta U(Phi, rho)`` at ``theta = pi/2`` (paper eq. VV);
+        efficiency: the best ``theta`` of ``E = 3 V^2 / P`` (eqs. V, P4), times the model's
+        coupling."""
+        if objective == "drift":
+            value = analytic.harmonic_drift(self.Phi, self.rho, self.delta, eps, jnp.pi / 2, model)
+            return value, jnp.full_like(value, jnp.pi / 2)
+        if objective == "efficiency":
+            theta, value = analytic.best_phase_efficiency(
+                self.Phi, self.rho, self.delta, eps, model
+            )
+            return value, theta
+        return None
+
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
         """The paper's optima (phase, amplitude split, power budget) at this geometry, from
         :mod:`vswim.analytic`."""

@@ -22,8 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim import analytic, objectives
 from vswim import hydro as hydro_models
+from vswim import objectives
 from vswim.app.config import Config, build_optimiser, build_problem, build_robot, build_stroke
 from vswim.dynamics import SwimResult, is_dissipative, simulate
 from vswim.optimise import feasible, optimise_batch, verdict
@@ -123,16 +123,14 @@ def evaluate_point(base: Config, model: str) -> PointFunction:
 
 
 def phase_reference(base: Config) -> bool:
-    """Whether the small-amplitude optimum is known per point in closed form (phase problem
-    of the V-robot at a given geometry, drift or efficiency)."""
+    """Whether the robot knows the small-amplitude optimum of the phase problem at a given
+    geometry in closed form (:meth:`vswim.robots.Robot.phase_optimum`; the V-robot's, for the
+    drift and the efficiency)."""
     o = base.objective
-    # TODO(core): ask the robot (a traceable Robot.small_amplitude_optimum) instead of its kind
-    return (
-        base.robot.kind == "v"
-        and o.stroke == "phase"
-        and not o.geometry
-        and o.kind in ("drift", "efficiency")
-    )
+    if o.stroke != "phase" or o.geometry:
+        return False
+    model = hydro_models.get(base.model.hydro)
+    return build_robot(base).phase_optimum(o.kind, jnp.asarray(base.stroke.eps), model) is not None
 
 
 def starting_points(base: Config, problem: objectives.Problem) -> dict[str, np.ndarray]:
@@ -172,6 +170,7 @@ def optimise_point(base: Config, model: str) -> PointFunction:
     opt = build_optimiser(base)
     o = base.objective
     start = base_point(base)
+    known = phase_reference(base)
 
     def optimise(x: dict[str, jax.Array]) -> dict[str, jax.Array]:
         robot, stroke, eps = point(base, start, x)
@@ -204,16 +203,9 @@ def optimise_point(base: Config, model: str) -> PointFunction:
         }
         for g in o.geometry:
             out[f"{g}_opt"] = getattr(best_robot, g)
-        if phase_reference(base):
-            Phi, rho, delta = robot.Phi, robot.rho, robot.delta  # type: ignore[attr-defined]
-            if o.kind == "drift":
-                out["value_asymptotic"] = analytic.harmonic_drift(
-                    Phi, rho, delta, eps, jnp.pi / 2, model
-                )
-                out["theta_asymptotic"] = jnp.full_like(theta, jnp.pi / 2)
-            else:
-                th, value = analytic.best_phase_efficiency(Phi, rho, delta, eps, model)
-                out["value_asymptotic"], out["theta_asymptotic"] = value, th
+        reference = robot.phase_optimum(o.kind, eps, hydro_models.get(model)) if known else None
+        if reference is not None:
+            out["value_asymptotic"], out["theta_asymptotic"] = reference
         out["feasible"] = ~result.failed[best] & (verdict(e.loss, grad_norm, e) == 0)
         return out
 
