@@ -7,7 +7,8 @@ import pytest
 
 import vswim
 import vswim.optimise as optimise_module
-from vswim import analytic, checkpoint, objectives
+from vswim import analytic, objectives
+from vswim.app import checkpoint
 from vswim.objectives import Problem, decode, random_parameters
 from vswim.optimise import (
     FAILURES,

@@ -26,7 +26,7 @@ Resuming. The loop is a deterministic function of its :class:`LoopState`: the sa
 back through ``resume=``, continues the run bit for bit (same compiled step, same inputs), so
 a run checkpointed at any step and resumed ends with exactly the arrays of an uninterrupted
 run. :func:`optimise` hands the state to ``on_step`` after the start and after every step;
-:mod:`vswim.checkpoint` writes and reads it.
+:mod:`vswim.app.checkpoint` writes and reads it.
 """
 
 from __future__ import annotations
@@ -181,7 +181,7 @@ def state_template(
     """The shapes and dtypes (``jax.ShapeDtypeStruct`` leaves) of the :class:`LoopState` of
     ``optimise(problem, params, optimiser)`` after ``step`` updates; nothing is computed.
 
-    :mod:`vswim.checkpoint` checks a stored state against it before resuming.
+    :mod:`vswim.app.checkpoint` checks a stored state against it before resuming.
     """
     opt_state, value, *_ = jax.eval_shape(
         functools.partial(_start, method=optimiser.method), problem, params
@@ -220,7 +220,7 @@ _DEFAULT = Optimiser()
 
 def _host(status: Status) -> Status:
     """``status`` as NumPy arrays (booleans, and ``int64`` counters and codes), as
-    :class:`LoopState` holds and :mod:`vswim.checkpoint` stores them."""
+    :class:`LoopState` holds and :mod:`vswim.app.checkpoint` stores them."""
     flags = ("failed", "converged", "edge")
     return Status(**{
         name: np.array(x, dtype=bool if name in flags else np.int64)
