@@ -37,6 +37,7 @@ import numpy as np  # noqa: E402
 import vswim  # noqa: E402
 from vswim.app.cli import evaluate, reproduce  # noqa: E402
 from vswim.app.cli import run as run_command  # noqa: E402
+from vswim.app.cli import sweep as sweep_command  # noqa: E402
 from vswim.app.cli._common import (  # noqa: E402
     EXIT_FAILURE,
     EXIT_OK,
@@ -47,6 +48,16 @@ from vswim.app.cli._common import (  # noqa: E402
 )
 from vswim.app.config import ConfigError  # noqa: E402
 from vswim.app.run import RunError, RunInterruptedError  # noqa: E402
+from vswim.app.sweep import SweepUsageError  # noqa: E402
+
+#: The subcommands in the order ``--help`` lists them, each a module with its help text
+#: (``SUMMARY``, ``DESCRIPTION``, ``EPILOG``), ``add_arguments(parser)`` and ``command(args)``.
+_COMMANDS = {
+    "run": run_command,
+    "evaluate": evaluate,
+    "reproduce": reproduce,
+    "sweep": sweep_command,
+}
 
 __all__ = ["build_parser", "main"]
 
@@ -92,60 +103,17 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(
         title="commands", dest="command", metavar="COMMAND", required=True
     )
-    run = commands.add_parser(
-        "run",
-        help="optimise the configured stroke (and geometry); write result.json, result.npz, "
-        "figures",
-        description=run_command.DESCRIPTION,
-        epilog=run_command.EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    run_command.add_arguments(run)
-    run.set_defaults(handler=run_command.command)
-    evaluation = commands.add_parser(
-        "evaluate",
-        help="simulate the configured robot and initial stroke, without optimising",
-        description=evaluate.DESCRIPTION,
-        epilog=evaluate.EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    evaluate.add_arguments(evaluation)
-    evaluation.set_defaults(handler=evaluate.command)
-    reproduction = commands.add_parser(
-        "reproduce",
-        help="recompute every numeric claim of the seed paper; write DIR/reproduction.md and "
-        "DIR/figures/*.png",
-        description=reproduce.DESCRIPTION,
-        epilog=reproduce.EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    reproduce.add_arguments(reproduction)
-    reproduction.set_defaults(handler=reproduce.command)
-    from vswim.app.cli import sweep as sweep_command
-
-    sweep = commands.add_parser(
-        "sweep",
-        help="a grid or random sample over Phi, rho, theta, eps, delta and the model, "
-        "evaluated or optimised in sharded chunks; write DIR/sweep.npz, sweep.json, maps",
-        description=sweep_command.DESCRIPTION,
-        epilog=sweep_command.EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sweep_command.add_arguments(sweep)
-    sweep.set_defaults(handler=_sweep)
+    for name, module in _COMMANDS.items():
+        command = commands.add_parser(
+            name,
+            help=module.SUMMARY,
+            description=module.DESCRIPTION,
+            epilog=module.EPILOG,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        module.add_arguments(command)
+        command.set_defaults(handler=module.command)
     return parser
-
-
-def _sweep(args: argparse.Namespace) -> int:
-    """``vswim sweep``: run by :func:`vswim.app.cli.sweep.command`; its usage errors exit
-    with 2."""
-    from vswim.app.cli.sweep import command
-    from vswim.app.sweep import SweepUsageError
-
-    try:
-        return command(args)
-    except SweepUsageError as err:
-        raise UsageError(str(err)) from err
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -161,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return done.code if isinstance(done.code, int) else EXIT_OK
     try:
         return int(args.handler(args))
-    except (ConfigError, UsageError) as err:
+    except (ConfigError, UsageError, SweepUsageError) as err:
         return fail(str(err), EXIT_USAGE)
     except RunError as err:
         return fail(str(err), EXIT_FAILURE)

@@ -20,6 +20,9 @@ FILES = """\
   time_series.png  shape, U_x and power over one period
   snapshots.png    the robot in the lab frame over one period"""
 
+#: One line for ``vswim --help``.
+SUMMARY = "simulate the configured robot and initial stroke, without optimising"
+
 DESCRIPTION = f"""\
 Simulate one period of the robot running the initial stroke of CONFIG ([stroke] initial:
 harmonic, random or coefficients) with the hydrodynamic model of [model], print a summary and

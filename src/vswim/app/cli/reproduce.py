@@ -9,6 +9,12 @@ from vswim.app.cli._common import EXIT_FAILURE, EXIT_OK, UsageError, fail
 
 __all__ = ["DESCRIPTION", "EPILOG", "add_arguments", "command"]
 
+#: One line for ``vswim --help``.
+SUMMARY = (
+    "recompute every numeric claim of the seed paper; write DIR/reproduction.md and "
+    "DIR/figures/*.png"
+)
+
 DESCRIPTION = """\
 Recompute every numeric claim of the seed paper (docs/model.md section 3) with vswim's closed
 forms and with a simulation of the paper's printed model at eps = delta = 1e-3, compare the

@@ -20,6 +20,9 @@ from vswim.app.run import CHECKPOINT_SECONDS, run
 
 __all__ = ["DESCRIPTION", "EPILOG", "add_arguments", "command"]
 
+#: One line for ``vswim --help``.
+SUMMARY = "optimise the configured stroke (and geometry); write result.json, result.npz, figures"
+
 DESCRIPTION = f"""\
 Optimise the stroke (and optionally the geometry Phi, rho) of CONFIG, print a summary and
 write the results to DIR.

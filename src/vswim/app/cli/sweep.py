@@ -35,6 +35,12 @@ __all__ = [
     "summary_lines",
 ]
 
+#: One line for ``vswim --help``.
+SUMMARY = (
+    "a grid or random sample over Phi, rho, theta, eps, delta and the model, "
+    "evaluated or optimised in sharded chunks; write DIR/sweep.npz, sweep.json, maps"
+)
+
 DESCRIPTION = """\
 Sweep a grid or random sample over Phi, rho, theta, eps, delta and the hydrodynamic model.
 At every point either simulate the configured stroke ([sweep] mode = "evaluate") or optimise
