@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from vswim._checks import ParameterError
 from vswim.objectives import Evaluation, Problem
 
 __all__ = [
@@ -122,13 +123,17 @@ class Optimiser:
 
     def __post_init__(self) -> None:
         if self.name not in OPTIMISERS:
-            raise ValueError(f"optimiser name must be one of {OPTIMISERS}, got {self.name!r}")
+            raise ParameterError(
+                "name", f"optimiser name must be one of {OPTIMISERS}, got {self.name!r}"
+            )
         for field in ("learning_rate", "gtol", "rtol"):
             if not getattr(self, field) > 0:
-                raise ValueError(f"optimiser {field} must be > 0, got {getattr(self, field)!r}")
+                raise ParameterError(
+                    field, f"optimiser {field} must be > 0, got {getattr(self, field)!r}"
+                )
         for field in ("steps", "patience", "memory"):
             if not (isinstance(getattr(self, field), int) and getattr(self, field) >= 1):
-                raise ValueError(f"optimiser {field} must be an integer >= 1")
+                raise ParameterError(field, f"optimiser {field} must be an integer >= 1")
 
     @property
     def method(self) -> tuple[str, float, int]:

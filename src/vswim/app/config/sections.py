@@ -522,9 +522,6 @@ class OptimiserConfig:
             # "optimiser <field> must ...": name the config key, drop the prefix.
             message = one_line(str(err))
             field = getattr(err, "parameter", None)
-            if field is None:  # a library error that does not carry its parameter
-                match = re.match(r"optimiser (\w+) ", message)
-                field = match.group(1) if match else None
             key = cls._FIELDS.get(field) if field is not None else None
             reason = message.removeprefix(f"optimiser {field} ") if key else message
             raise t.error(key, re.sub(r", got [^;]*$", "", reason)) from err

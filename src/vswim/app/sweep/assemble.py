@@ -27,6 +27,7 @@ from vswim.app.io import NpzWriter, open_atomic, write_atomic
 from vswim.app.sweep.chunks import chunk_field, gather
 from vswim.app.sweep.figures import write_figures
 from vswim.app.sweep.spec import FORMAT, SweepSpec, natural_unit
+from vswim.objectives import kinds
 
 __all__ = ["NpzFields", "SweepResult", "assemble", "load_result", "main_field"]
 
@@ -122,9 +123,8 @@ def main_field(spec: SweepSpec) -> str:
 
 def _scaled_label(spec: SweepSpec) -> str:
     """How the main field is scaled, in words."""
-    if spec.mode == "optimise" and spec.base.objective.kind == "efficiency":
-        return "E / (eps^2 delta^2)"
-    return "V / (eps^2 delta)"
+    name = spec.base.objective.kind if spec.mode == "optimise" else "drift"
+    return kinds.get(name).label
 
 
 def _scaled_main(spec: SweepSpec, out: Path, m: int, index: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from vswim import hydro as hydro_models
 from vswim import robots
 from vswim.app.sweep.chunks import gather
 from vswim.app.sweep.spec import SweepSpec, natural_unit
+from vswim.objectives import kinds
 
 __all__ = ["MAP_POINTS", "SCATTER_POINTS", "write_figures"]
 
@@ -220,19 +221,20 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
             ),
         ]  # fmt: skip
     kind, stroke = spec.base.objective.kind, spec.base.objective.stroke
-    eff = kind == "efficiency"
+    objective = kinds.get(kind)
+    eff = objective.quantity == "efficiency"
     out = [
         _Figure(
             "best_value_map", f"Optimal {kind} at every point", e_label if eff else v_label,
             get("scaled_value"), centre=None if eff else 0.0, zero_label="V = 0",
             paper=_PAPER_EFFICIENCY if eff else _PAPER_DRIFT,
-            own=("min",) if kind == "reverse" else ("max",), paper_values=True,
+            own=("max",) if objective.sign > 0 else ("min",), paper_values=True,
         )
     ]  # fmt: skip
     asym = get("value_asymptotic") if "value_asymptotic" in spec.fields else None
     if stroke in ("phase", "harmonic"):
         shift = get("theta") - np.pi / 2
-        if asym is not None and kind == "drift":
+        if asym is not None and objective.quantity == "drift" and objective.sign > 0:
             # where U < 0 the best forward phase sits on the boundary of (0, pi): not drawn
             shift = np.where(asym > 0, shift, np.nan)
         out.append(
