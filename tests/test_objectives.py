@@ -259,9 +259,9 @@ def test_angle_leaving_zero_to_pi_is_infeasible_even_with_the_spheres_apart():
 def test_a_registered_objective_is_optimised_like_the_shipped_ones(monkeypatch):
     """An objective is one registry entry: minimising the mean power ``P / (eps^2 delta)`` of
     the paper's phase problem. ``P = 6 eps^2 rho W / (1 + 2 rho)^2`` with
-    ``W = 1 + rho (1 + sin(2 Phi) cos(theta))`` (paper eq. P4, zeroth order in ``delta``) is least where
-    ``sin(2 Phi) cos(theta)`` is, so at ``Phi = 1.2`` (``sin 2 Phi > 0``) the loss falls as
-    ``theta`` grows towards ``pi``."""
+    ``W = 1 + rho (1 + sin(2 Phi) cos(theta))`` (paper eq. P4, zeroth order in ``delta``) is
+    least where ``sin(2 Phi) cos(theta)`` is, so at ``Phi = 1.2`` (``sin 2 Phi > 0``) the loss
+    falls as ``theta`` grows towards ``pi``."""
     lazy = kinds.Objective("lazy", "power", -1.0, 1, "P", "P", "eps^2 delta", "least power")
     monkeypatch.setitem(kinds._REGISTRY, lazy.name, lazy)
     problem = Problem(

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from vswim.paper import report
 from vswim.app.cli import main
+from vswim.paper import report
 from vswim.paper.claims import PAPER_LINEAR
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -230,3 +230,29 @@ def test_robots_read_and_write_their_config_tables():
     with pytest.raises(ValueError, match="rho must lie in") as err:
         vswim.VRobot.from_config({"rho": -1.0})
     assert err.value.parameter == "rho"
+
+
+def test_a_registered_robot_runs_from_a_config_with_figures(monkeypatch, tmp_path):
+    """Registering a robot is all a config needs: ``[robot] kind = "chain"`` is read, checked,
+    simulated, written and drawn by the app, whose drift is Golestanian & Ajdari's."""
+    from vswim.app.config import parse_config
+    from vswim.app.run import evaluate
+    from vswim.robots import base
+
+    monkeypatch.setitem(base._REGISTRY, Chain.kind, Chain)
+    eps, delta, theta = 1e-3, 1e-3, 1.1
+    cfg = parse_config(
+        {
+            "robot": {"kind": "chain", "delta": delta},
+            "stroke": {"eps": eps, "initial": "harmonic", "theta": theta},
+            "model": {"hydro": "oseen", "samples": 32},
+        }
+    )
+    done = evaluate(cfg, tmp_path)
+    assert done.payload["robot"]["kind"] == "chain"
+    assert done.payload["drift"] == pytest.approx(7 / 36 * eps**2 * delta * np.sin(theta), rel=3e-3)
+    assert {p.name for p in tmp_path.iterdir()} >= {"result.json", "stroke_loop.png"}
+    with pytest.raises(ValueError, match=r"\[robot\] kind"):
+        parse_config({"robot": {"kind": "triangle"}})
+    with pytest.raises(ValueError, match=r"Phi.*applies only to kind = \"v\"; the chain takes"):
+        parse_config({"robot": {"kind": "chain", "Phi": 1.0}})

@@ -133,11 +133,12 @@ class RobotConfig:
         defaults = robot.config_defaults()
         values: dict[str, Any] = {"delta": t.get_float("delta", defaults["delta"])}
         for key in keys[1:]:
-            if key not in defaults:
+            if key not in defaults and key in t.data:
                 owners = [k for k in robots.kinds() if key in robots.get(k).config_defaults()]
-                own = _and([k for k in defaults if k != "delta"])
+                own = [k for k in defaults if k != "delta"]
+                takes = _and(own) if own else "only delta"
                 where = " or ".join(json.dumps(k) for k in owners)
-                t.forbid(key, f"applies only to kind = {where}; the {robot.title} takes {own}")
+                t.forbid(key, f"applies only to kind = {where}; the {robot.title} takes {takes}")
         for key, default in defaults.items():
             if key == "delta":
                 continue
