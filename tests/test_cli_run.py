@@ -316,8 +316,8 @@ def nan_between(monkeypatch):
             theta = jnp.pi * jax.nn.sigmoid(params["theta"])
             return ev._replace(loss=jnp.where((theta > lo) & (theta < hi), jnp.nan, ev.loss))
 
-        monkeypatch.setattr(optimise_module, "evaluate", evaluate)
-        monkeypatch.setattr(optimise_module, "loss", lambda pb, p: evaluate(pb, p).loss)
+        monkeypatch.setattr(optimise_module.step, "evaluate", evaluate)
+        monkeypatch.setattr(optimise_module.step, "loss", lambda pb, p: evaluate(pb, p).loss)
         clear()
 
     yield install

@@ -269,8 +269,8 @@ def poison(monkeypatch):
             fn.clear_cache()
 
     def install(fn):
-        monkeypatch.setattr(optimise_module, "evaluate", fn)
-        monkeypatch.setattr(optimise_module, "loss", lambda pb, p: fn(pb, p).loss)
+        monkeypatch.setattr(optimise_module.step, "evaluate", fn)
+        monkeypatch.setattr(optimise_module.step, "loss", lambda pb, p: fn(pb, p).loss)
         clear()
 
     yield install

@@ -14,13 +14,8 @@ test and the failure codes (:class:`Failure`). Two drivers run it:
 
 For the same problem and starts they reach the same optimum, with the same convergence flags,
 failures and step counts.
-
-``evaluate`` and ``loss`` below are the objective both drivers differentiate (looked up here
-when a step is traced, so that a test may substitute another objective by patching them).
 """
 
-from vswim.objectives import evaluate as evaluate
-from vswim.objectives import loss as loss
 from vswim.optimise.batch import BatchResult as BatchResult
 from vswim.optimise.batch import descend as descend
 from vswim.optimise.batch import optimise_batch as optimise_batch

@@ -18,9 +18,9 @@ Contract:
   positive, the V-robot's angle in ``(0, pi)``, a dissipative model, and (for an iterate) a
   finite loss and gradient. A bad iterate is named by a :class:`Failure`.
 
-The objective the update differentiates is ``vswim.optimise.evaluate`` (and its ``loss``),
-looked up on the package when a step is traced, so that a test can substitute another objective
-there; both default to :func:`vswim.objectives.evaluate` and :func:`vswim.objectives.loss`.
+The objective the update differentiates is :func:`vswim.objectives.evaluate` (and its
+``loss``), looked up in this module's namespace when a step is traced, so that a test can
+substitute another objective by patching ``evaluate`` and ``loss`` here.
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
-import sys
 from typing import Any, NamedTuple
 
 import jax
@@ -36,7 +35,7 @@ import jax.numpy as jnp
 import optax
 
 from vswim._checks import ParameterError
-from vswim.objectives import Evaluation, Problem
+from vswim.objectives import Evaluation, Problem, evaluate, loss
 
 __all__ = [
     "FAILURES",
@@ -163,14 +162,13 @@ def _transformation(method: tuple[str, float, int]) -> optax.GradientTransformat
 
 
 def _evaluate(problem: Problem, params: Any) -> Evaluation:
-    """``vswim.optimise.evaluate(problem, params)`` (see the module docstring)."""
-    evaluate: Any = sys.modules["vswim.optimise"].evaluate
+    """:func:`vswim.objectives.evaluate`, looked up in this module when a step is traced (so
+    that a test may patch ``vswim.optimise.step.evaluate``)."""
     return evaluate(problem, params)
 
 
 def _loss(problem: Problem, params: Any) -> jax.Array:
-    """``vswim.optimise.loss(problem, params)`` (see the module docstring)."""
-    loss: Any = sys.modules["vswim.optimise"].loss
+    """:func:`vswim.objectives.loss`, looked up as :func:`_evaluate` is."""
     return loss(problem, params)
 
 
