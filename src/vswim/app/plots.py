@@ -139,7 +139,7 @@ def plot_stroke_loop(
             arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.5, "mutation_scale": 18},
         )
     ax.plot(*q[0], "o", color="tab:orange", ms=7, label=r"$t = 0$")
-    mean_label = r"mean shape $(1, \Phi)$" if s2 == r"$\phi$" else r"mean shape $(1, 1)$"
+    mean_label = f"mean shape {robot.reference_label()}"
     ax.plot(*q0, "x", color="black", ms=10, mew=2, label=mean_label)
     ax.set_xlabel(f"{s1} [{u1}]")
     ax.set_ylabel(f"{s2} [{u2}]")

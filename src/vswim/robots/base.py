@@ -87,6 +87,11 @@ class Robot(abc.ABC):
     def arm_lengths(self, q: jax.Array) -> jax.Array:
         """Lengths of the arms for shape ``q``; each must stay positive."""
 
+    def reference_label(self) -> str:
+        """The mean shape ``q0`` in mathtext, for figures (its values; a robot may name them)."""
+        values = ", ".join(f"{float(x):.3g}" for x in np.asarray(self.reference_shape()))
+        return f"$({values})$"
+
     def physical_radii(self) -> jax.Array:
         """Sphere radii ``a_nu = (2 delta / 3) R_nu`` in units of ``L``, shape ``(n,)``."""
         return (2.0 * self.delta / 3.0) * self.drag_radii()

@@ -86,6 +86,10 @@ class VRobot(Robot):
         """``q0 = (1, Phi)``."""
         return jnp.stack([jnp.ones_like(self.Phi), self.Phi])
 
+    def reference_label(self) -> str:
+        """``(1, Phi)``."""
+        return r"$(1, \Phi)$"
+
     def body_positions(self, q: jax.Array) -> jax.Array:
         """``[(0, 0), l (cos phi, sin phi), l (cos phi, -sin phi)]`` for ``q = (l, phi)``."""
         l, phi = q[0], q[1]
