@@ -385,9 +385,12 @@ def test_an_interrupted_sweep_resumes_and_refuses_another_sweeps_directory(tmp_p
 def test_memory_is_bounded_by_the_chunk_not_the_number_of_points(tmp_path):
     """Host allocations (tracemalloc sees numpy's) of a sweep 16 times larger stay within a
     small fraction of one of its fields: nothing is held per point, chunks are streamed
-    (what grows is only the list of each axis's values in sweep.json)."""
+    (what grows is only the list of each axis's values in sweep.json). Each size runs twice
+    and the second run is measured: the first compiles its chunk program, and writing that
+    to the persistent compilation cache allocates the serialised program (about 0.35 MB, seen
+    in a fresh clone), which does not grow with the points."""
     peaks = {}
-    for k, num in enumerate((100, 100, 400)):
+    for k, num in enumerate((100, 100, 400, 400)):
         axes = {"Phi": {"low": 0.6, "high": 2.5, "num": num},
                 "rho": {"low": 0.1, "high": 3.0, "num": num, "scale": "log"}}  # fmt: skip
         spec = _spec(axes, {"chunk": 4096})  # num^2 points, 7 fields
@@ -396,8 +399,8 @@ def test_memory_is_bounded_by_the_chunk_not_the_number_of_points(tmp_path):
         peaks[k] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     one_field = 8 * 400**2
-    assert peaks[2] - peaks[1] < 0.25 * one_field, peaks
-    assert peaks[2] < one_field, peaks
+    assert peaks[3] - peaks[1] < 0.25 * one_field, peaks
+    assert peaks[3] < one_field, peaks
 
 
 @pytest.mark.slow
