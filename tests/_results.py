@@ -11,7 +11,9 @@ def resimulate(result: dict) -> vswim.SwimResult:
     if r["kind"] == "v":
         robot = vswim.VRobot(Phi=r["Phi"], rho=r["rho"], delta=r["delta"])
     else:
-        robot = vswim.LinearRobot(delta=r["delta"], radii=np.array(r["radii"]))
+        robot = vswim.LinearRobot(
+            delta=r["delta"], radii=np.array(r["radii"]), rest_lengths=r.get("rest_lengths")
+        )
     stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
     return vswim.simulate(
         robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]

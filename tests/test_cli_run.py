@@ -39,6 +39,7 @@ VARIANTS: dict[str, list[str]] = {
     "reverse.toml": ["--no-figures"],
     "finite_amplitude.toml": ["--steps", "12", "--starts", "2", "--no-figures"],
     "default.toml": ["--steps", "20", "--starts", "2"],
+    "linear_four_spheres.toml": ["--steps", "3", "--starts", "2", "--no-figures"],
 }
 
 

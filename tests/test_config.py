@@ -200,7 +200,15 @@ BAD = {
     "rho": ("[robot]\nrho = 0\n", ["[robot] rho = 0: must lie in (0, inf)"]),
     "delta": ("[robot]\ndelta = -0.01\n", ["[robot] delta = -0.01: must lie in (0, inf)"]),
     "radii": ('[robot]\nkind = "linear"\nradii = [1, -1, 1]\n', ["[robot] radii", "(0, inf)"]),
-    "radii shape": ('[robot]\nkind = "linear"\nradii = [1, 1]\n', ["[robot] radii", "(3,)"]),
+    "radii shape": ('[robot]\nkind = "linear"\nradii = [1]\n', ["[robot] radii", "n >= 2"]),
+    "rest_lengths shape": (
+        '[robot]\nkind = "linear"\nradii = [1, 1, 1, 1]\n',
+        ["[robot] rest_lengths", "n - 1 = 3 entries", "one rest length per arm"],
+    ),
+    "overlap at rest": (
+        '[robot]\nkind = "linear"\ndelta = 0.3\nrest_lengths = [0.3, 1.7]\n',
+        ["[robot] rest_lengths", "overlap at rest"],
+    ),
     "eps": ("[stroke]\neps = -0.1\n", ["[stroke] eps = -0.1: must lie in [0, inf)"]),
     "modes": ("[stroke]\nmodes = 0\n", ["[stroke] modes = 0", "K >= 1"]),
     "samples": ("[model]\nsamples = 2\n", ["[model] samples = 2: must be at least 2 K + 1 = 3"]),

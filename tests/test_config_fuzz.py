@@ -88,7 +88,10 @@ FLOAT, INT, STR, BOOL, FLOATS, PAIR, MATRIX, STRINGS, PATH = (
     "float", "int", "str", "bool", "floats", "pair", "matrix", "strings", "path",
 )  # fmt: skip
 SCHEMA: dict[str, dict[str, str]] = {
-    "robot": {"kind": STR, "Phi": FLOAT, "rho": FLOAT, "delta": FLOAT, "radii": FLOATS},
+    "robot": {
+        "kind": STR, "Phi": FLOAT, "rho": FLOAT, "delta": FLOAT, "radii": FLOATS,
+        "rest_lengths": FLOATS,
+    },
     "stroke": {
         "eps": FLOAT, "modes": INT, "initial": STR, "theta": FLOAT, "theta1": FLOAT,
         "seed": INT, "cos": MATRIX, "sin": MATRIX,

@@ -517,8 +517,12 @@ def test_definiteness_has_the_sign_of_the_restricted_model_matrix_smallest_eigen
     for _ in range(40):
         robot = vswim.VRobot(rng.uniform(0.05, 3.0), rng.uniform(0.1, 3.0), rng.uniform(0.01, 0.5))
         cases.append((robot, [rng.uniform(0.5, 1.5), rng.uniform(0.05, 3.0)], V_SYMMETRIC))
-        cases.append((vswim.LinearRobot(rng.uniform(0.05, 0.9), rng.uniform(0.3, 3.0, 3)),
-                      rng.uniform(0.2, 1.5, 2), AXIAL))  # fmt: skip
+        delta, radii = rng.uniform(0.05, 0.9), rng.uniform(0.3, 3.0, 3)
+        # no closer than touching at rest (the constructor refuses overlapping spheres there):
+        # a_i + a_{i+1} = (2 delta / 3) (R_i + R_{i+1}) <= 0.99 L with R normalised to mean 1
+        pair = np.max(radii[:-1] + radii[1:]) * 3.0 / np.sum(radii)
+        delta = min(delta, 0.99 * 1.5 / pair)
+        cases.append((vswim.LinearRobot(delta, radii), rng.uniform(0.2, 1.5, 2), AXIAL))
     signs = []
     for robot, q, basis in cases:
         q = jnp.asarray(q)

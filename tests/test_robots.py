@@ -68,7 +68,11 @@ def test_bad_v_robot_parameters_are_named(kwargs, match):
     [
         ({"delta": -0.1}, r"delta must lie in \(0, inf\)"),
         ({"radii": (1.0, 0.0, 1.0)}, r"radii must lie in \(0, inf\), got 0.0"),
-        ({"radii": (1.0, 1.0)}, r"radii must have shape \(3,\), got shape \(2,\)"),
+        ({"radii": (1.0,)}, r"radii must be a vector of n >= 2 .*got shape \(1,\)"),
+        (
+            {"radii": (1.0, 1.0), "rest_lengths": (1.0, 1.0)},
+            r"rest_lengths must have n - 1 = 1 entries .*got shape \(2,\)",
+        ),
     ],
 )
 def test_bad_linear_robot_parameters_are_named(kwargs, match):
@@ -226,7 +230,9 @@ def test_robots_read_and_write_their_config_tables():
     assert float(v.Phi) == pytest.approx(np.pi / 2) and float(v.rho) == 0.5
     assert v.to_config() == {"kind": "v", "Phi": np.pi / 2, "rho": 0.5, "delta": 0.01}
     lin = vswim.LinearRobot.from_config({"radii": [1.0, 2.0, 3.0]})
-    assert lin.to_config() == {"kind": "linear", "delta": 0.01, "radii": [0.5, 1.0, 1.5]}
+    assert lin.to_config() == {
+        "kind": "linear", "delta": 0.01, "radii": [0.5, 1.0, 1.5], "rest_lengths": [1.0, 1.0]
+    }  # fmt: skip
     with pytest.raises(ValueError, match="rho must lie in") as err:
         vswim.VRobot.from_config({"rho": -1.0})
     assert err.value.parameter == "rho"
@@ -254,5 +260,5 @@ def test_a_registered_robot_runs_from_a_config_with_figures(monkeypatch, tmp_pat
     assert {p.name for p in tmp_path.iterdir()} >= {"result.json", "stroke_loop.png"}
     with pytest.raises(ValueError, match=r"\[robot\] kind"):
         parse_config({"robot": {"kind": "triangle"}})
-    with pytest.raises(ValueError, match=r"Phi.*applies only to kind = \"v\"; the chain takes"):
+    with pytest.raises(ValueError, match=r"Phi.*applies only to kind = \"v\".*; the chain takes"):
         parse_config({"robot": {"kind": "chain", "Phi": 1.0}})

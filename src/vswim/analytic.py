@@ -140,18 +140,43 @@ def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
 
 
 @needs_x64
-def linear_drift(radii, delta, eps, stroke: FourierStroke, hydro: ModelLike = "oseen") -> jax.Array:
-    """Drift of the linear three-sphere robot with equal mean arms, leading order:
+def linear_drift(
+    radii, delta, eps, stroke: FourierStroke, hydro: ModelLike = "oseen", rest_lengths=(1.0, 1.0)
+) -> jax.Array:
+    """Drift of the linear three-sphere robot at leading order in ``eps`` and ``delta``
+    (units ``L omega``; Golestanian & Ajdari 2008).
 
-    ``V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 * eps^2 delta <l~1 dl~2/dtau>`` for Oseen coupling,
-    with the radii normalised to mean 1 (equal spheres: ``V = (7/18) eps^2 delta <l~1 l~2_tau>``,
-    i.e. ``(7/36) eps^2 delta sin(theta)`` for the harmonic stroke; Golestanian & Ajdari 2008,
-    ``K = 7 a / (24 L^2)``). Derived by expanding the force balance to first order in the
-    coupling and second order in ``eps``. Twice this for the ``paper`` coupling.
+    Golestanian & Ajdari's swimmer has spheres of radii ``a_i`` joined by arms
+    ``L_i + d_i cos(omega t + phi_i)`` and swims at ``V0 = (K/2) d1 d2 omega sin(phi1 - phi2)``
+    with Oseen coupling, ``K = 3 a1 a2 a3 / (a1 + a2 + a3)^2 [1/L1^2 + 1/L2^2 - 1/(L1 + L2)^2]``.
+    For one harmonic ``(1/2) d1 d2 omega sin(phi1 - phi2) = <l1 dl2/dt>``, and the drift, an
+    antisymmetric bilinear form of the arm rates, is ``K <l1 dl2/dt>`` for any stroke. In the
+    model's units (lengths in the mean rest arm length ``L``, ``omega = 1``, ``l_i = L_i +
+    eps l~_i``, ``a_i = (2 delta / 3) R_i`` with the radii normalised to mean 1) that is
+
+    ``V = 2 R1 R2 R3 / (R1 + R2 + R3)^2 [1/L1^2 + 1/L2^2 - 1/(L1 + L2)^2] eps^2 delta
+    <l~1 dl~2/dtau>``,
+
+    times ``2 coupling(hydro)`` (twice this for the ``paper`` coupling). Equal mean arms give
+    ``V = (7/2) R1 R2 R3 / (sum R)^2 eps^2 delta <l~1 dl~2/dtau>`` (equal spheres:
+    ``(7/18) eps^2 delta <l~1 dl~2/dtau>``, i.e. ``(7/36) eps^2 delta sin(theta)`` for the
+    harmonic stroke).
+
+    Args:
+        radii: ``(R1, R2, R3)``, any unit (normalised to mean 1 here).
+        delta: ``3 R_char / (2 L)``.
+        eps: stroke amplitude, units of ``L``.
+        stroke: the 2-row stroke ``(l~1, l~2)``.
+        hydro: the model, for its coupling.
+        rest_lengths: ``(L1, L2)``, any unit (normalised to mean 1 here).
     """
     r = jnp.asarray(radii)
     r = 3.0 * r / jnp.sum(r)
-    kappa = 3.5 * r[0] * r[1] * r[2] / jnp.sum(r) ** 2
+    rest = jnp.asarray(rest_lengths, dtype=jnp.float64)
+    rest = 2.0 * rest / jnp.sum(rest)
+    # the bracket is exactly 7/4 for unit arms, so that 2 * bracket = 3.5 exactly
+    bracket = 1.0 / rest[0] ** 2 + 1.0 / rest[1] ** 2 - 1.0 / (rest[0] + rest[1]) ** 2
+    kappa = 2.0 * bracket * r[0] * r[1] * r[2] / jnp.sum(r) ** 2
     return 2.0 * coupling(hydro) * kappa * eps**2 * delta * shape_correlation(stroke)
 
 

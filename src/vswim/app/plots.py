@@ -32,10 +32,12 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
 from vswim.robots import Robot
+from vswim.trajectory import Trajectory
 
 __all__ = [
     "CONVERGENCE",
     "FIGURES",
+    "TRAJECTORY",
     "SweepMark",
     "plot_convergence",
     "plot_snapshots",
@@ -44,6 +46,7 @@ __all__ = [
     "plot_sweep_map",
     "plot_sweep_scatter",
     "plot_time_series",
+    "plot_trajectory",
     "write_figures",
 ]
 
@@ -51,6 +54,8 @@ __all__ = [
 FIGURES: tuple[str, ...] = ("stroke_loop.png", "time_series.png", "snapshots.png")
 #: File name of the convergence figure written by ``vswim run`` (:func:`plot_convergence`).
 CONVERGENCE = "convergence.png"
+#: File name of the many-period figure of ``vswim evaluate --periods`` (:func:`plot_trajectory`).
+TRAJECTORY = "trajectory.png"
 
 _DPI = 120
 _PHASE_CMAP = "viridis"
@@ -59,9 +64,18 @@ _POWER_UNIT = r"$6\pi\eta R_{\mathrm{char}} L^2\omega^2$"
 
 
 def _shape_labels(robot: Robot) -> tuple[tuple[str, str], tuple[str, str]]:
-    """``(symbol, unit)`` of the two shape coordinates, in mathtext."""
-    (s1, s2), (u1, u2) = robot.shape_labels, robot.shape_units
+    """``(symbol, unit)`` of the first two shape coordinates, in mathtext (the pair the
+    stroke-loop figure draws)."""
+    (s1, s2), (u1, u2) = robot.shape_labels[:2], robot.shape_units[:2]
     return (s1, u1), (s2, u2)
+
+
+def _unit_groups(robot: Robot) -> list[list[int]]:
+    """The shape coordinates grouped by unit, in order of first appearance (one panel each)."""
+    groups: dict[str, list[int]] = {}
+    for i, unit in enumerate(robot.shape_units):
+        groups.setdefault(unit, []).append(i)
+    return list(groups.values())
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -110,16 +124,17 @@ def _closed(x: np.ndarray) -> np.ndarray:
 def plot_stroke_loop(
     result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
 ) -> Path:
-    """The loop the stroke draws in shape space, ``(l, phi)`` or ``(l1, l2)``.
+    """The loop the stroke draws in shape space, ``(l, phi)`` or ``(l1, l2)`` (the first two
+    shape coordinates of a robot with more).
 
     Arrows show the direction of travel (increasing ``t``), a dot the shape at ``t = 0`` and a
     cross the mean shape ``q0``. The title gives the signed area ``A = ∮ q_1 dq_2``
     ``= 2 pi <q_1 dq_2/dt>`` (positive: counter-clockwise), which sets the drift at small
     amplitude: in Stokes flow the displacement per period depends only on this loop.
     """
-    q = np.asarray(result.shape)
-    rate = np.asarray(result.shape_rate)
-    q0 = np.asarray(robot.reference_shape())
+    q = np.asarray(result.shape)[:, :2]
+    rate = np.asarray(result.shape_rate)[:, :2]
+    q0 = np.asarray(robot.reference_shape())[:2]
     (s1, u1), (s2, u2) = _shape_labels(robot)
     area = 2.0 * np.pi * float(np.mean(q[:, 0] * rate[:, 1]))
     sense = "counter-clockwise" if area > 0 else "clockwise" if area < 0 else "no area"
@@ -161,6 +176,8 @@ def plot_time_series(
 ) -> Path:
     """Shape coordinates, body velocity ``U_x`` and power over one period ``t in [0, 2 pi)``.
 
+    The shape coordinates share a panel per unit, one line each.
+
     ``U_x`` is the velocity of the body origin (sphere 0) along the body axis, in ``L omega``;
     its period mean, dashed, is the drift ``V``. The instantaneous power
     ``P(t) = -sum_nu F_nu . v_nu`` is in ``6 pi eta R_char L^2 omega^2``; its mean is dashed.
@@ -170,22 +187,22 @@ def plot_time_series(
     ux = _closed(np.asarray(result.body_velocity)[:, 0])
     power = _closed(np.asarray(result.instantaneous_power))
     drift, mean_power = float(result.drift), float(result.power)
-    (s1, u1), (s2, u2) = _shape_labels(robot)
     q0 = np.asarray(robot.reference_shape())
 
-    same_units = u1 == u2
-    rows = 3 if same_units else 4
+    groups = _unit_groups(robot)
+    rows = len(groups) + 2
     fig = _new_figure(7.5, 2.0 * rows + 1.0)
     axes = fig.subplots(rows, 1, sharex=True)
-    shape_axes = [axes[0]] if same_units else [axes[0], axes[1]]
-    colours = ("tab:blue", "tab:green")
-    for i, (sym, unit) in enumerate(((s1, u1), (s2, u2))):
-        ax = shape_axes[0] if same_units else shape_axes[i]
-        ax.plot(t, q[:, i], color=colours[i], lw=1.6, label=sym)
-        ax.axhline(q0[i], color=colours[i], ls=":", lw=1.0)
-        ax.set_ylabel(f"{sym} [{unit}]" if not same_units else f"shape [{unit}]")
-    if same_units:
-        shape_axes[0].legend(loc="upper right", fontsize=9, ncol=2)
+    colours = ("tab:blue", "tab:green", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
+    for ax, group in zip(axes, groups, strict=False):
+        for i in group:
+            sym, unit = robot.shape_labels[i], robot.shape_units[i]
+            colour = colours[i % len(colours)]
+            ax.plot(t, q[:, i], color=colour, lw=1.6, label=sym)
+            ax.axhline(q0[i], color=colour, ls=":", lw=1.0)
+            ax.set_ylabel(f"{sym} [{unit}]" if len(group) == 1 else f"shape [{unit}]")
+        if len(group) > 1:
+            ax.legend(loc="upper right", fontsize=9, ncol=len(group))
 
     ax_u, ax_p = axes[-2], axes[-1]
     amplitude = float(np.max(np.abs(ux)))
@@ -346,6 +363,56 @@ def write_figures(
         plot_time_series(result, robot, series, subtitle=subtitle),
         plot_snapshots(result, robot, snaps, subtitle=subtitle),
     ]
+
+
+def plot_trajectory(
+    traj: Trajectory, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
+) -> Path:
+    """The robot over ``M`` periods in the lab frame (:func:`vswim.trajectory`).
+
+    The path of the body origin (sphere 0) is a black line; the robot is drawn, spheres to
+    scale (``a_nu = (2 delta / 3) R_nu``, units of ``L``), at the start of every period,
+    coloured by period; the period-end positions of the origin are dots, and for a robot that
+    turns the circle they lie on (radius ``|d| / (2 |sin(dalpha / 2)|)``) is dashed.
+    """
+    poses = np.asarray(traj.poses)
+    positions = np.asarray(traj.positions)
+    origin = np.asarray(traj.origin)
+    radii = np.asarray(robot.physical_radii())
+    periods = poses.shape[0] - 1
+    n = positions.shape[0] // periods
+    cmap = mpl.colormaps[_PHASE_CMAP]
+    fig = _new_figure(7.5, 7.0)
+    ax = fig.add_subplot()
+    for k in range(periods):
+        _draw_robot(ax, positions[k * n], radii, robot.arm_pairs, cmap(k / max(periods, 1)))
+    ax.plot(origin[:, 0], origin[:, 1], color="black", lw=0.8, label="path of sphere 0")
+    ax.plot(poses[:, 0], poses[:, 1], "o", color="tab:red", ms=4, label="end of each period")
+    radius = float(traj.radius)
+    if np.isfinite(radius):
+        centre = np.asarray(traj.centre)
+        angle = np.linspace(0.0, 2.0 * np.pi, 400)
+        circle = centre[:, None] + radius * np.stack([np.cos(angle), np.sin(angle)])
+        label = f"circle, radius {radius:.3g} $L$"
+        ax.plot(*circle, ls="--", color="tab:blue", lw=1.0, label=label)
+        ax.plot(*centre, "+", color="tab:blue", ms=10)
+        motion = rf"radius {radius:.3g} $L$"
+    else:
+        motion = "straight (no rotation)"
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(r"lab-frame $x$ [$L$]")
+    ax.set_ylabel(r"lab-frame $y$ [$L$]")
+    ax.grid(alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=3, fontsize=9)
+    d = np.asarray(traj.displacement)
+    _title(
+        fig,
+        f"{periods} periods in the lab frame: {motion}\n"
+        rf"per period: rotation $\Delta\alpha$ = {float(traj.rotation):.3g} rad, "
+        rf"displacement $|d|$ = {float(np.hypot(*d)):.3g} $L$",
+        subtitle,
+    )
+    return _save(fig, path)
 
 
 def _stop_steps(loss: np.ndarray, grad_norm: np.ndarray) -> np.ndarray:

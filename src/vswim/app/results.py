@@ -73,7 +73,7 @@ def stroke_entry(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> dict
     return {
         "initial": cfg.stroke.initial,
         "modes": stroke.modes,
-        "shape_names": list(type(robot).shape_names),
+        "shape_names": list(robot.shape_names),
         "cos": np.asarray(stroke.cos).tolist(),
         "sin": np.asarray(stroke.sin).tolist(),
     }

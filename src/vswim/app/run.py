@@ -47,8 +47,15 @@ from vswim.app.config import (
     build_stroke,
     load_config,
 )
-from vswim.app.io import remove_stale_temporaries
-from vswim.app.plots import CONVERGENCE, FIGURES, plot_convergence, write_figures
+from vswim.app.io import npz_bytes, remove_stale_temporaries, write_atomic
+from vswim.app.plots import (
+    CONVERGENCE,
+    FIGURES,
+    TRAJECTORY,
+    plot_convergence,
+    plot_trajectory,
+    write_figures,
+)
 from vswim.app.results import (
     JSON,
     NPZ,
@@ -241,30 +248,68 @@ def _simulate(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> vswim.S
 
 
 def evaluate(
-    config: ConfigLike, out: str | os.PathLike[str] | None = None, *, no_figures: bool = False
+    config: ConfigLike,
+    out: str | os.PathLike[str] | None = None,
+    *,
+    no_figures: bool = False,
+    periods: int | None = None,
 ) -> EvaluateResult:
     """Simulate one period of the configured robot running its initial stroke, and write
     result.json, result.npz and (unless ``no_figures`` or ``[output] figures = false``) the
-    figures to ``out`` (default ``[output] dir``).
+    figures to ``out`` (default ``[output] dir``). With ``periods = M``, also the trajectory
+    over ``M`` periods (:func:`vswim.trajectory`): trajectory.npz (its fields), a
+    ``"trajectory"`` entry in result.json (final pose, circle centre and radius) and
+    trajectory.png.
 
     Raises:
         ConfigError: the config is invalid.
-        UsageError: ``out`` cannot be the output folder.
+        UsageError: ``out`` cannot be the output folder, or ``periods < 1``.
         RunError: a file cannot be written.
     """
+    if periods is not None and (not isinstance(periods, int) or periods < 1):
+        raise UsageError(f"--periods must be an integer >= 1, got {periods!r}")
     cfg, config_file = _load(config)
     folder = output_dir(cfg, out)
     figures = cfg.output.figures and not no_figures
     robot, stroke = build_robot(cfg), build_stroke(cfg)
     result = _simulate(cfg, robot, stroke)
-    names = (JSON, NPZ, *(FIGURES if figures else ()))
+    traj = vswim.trajectory(result, periods) if periods is not None else None
+    extra = () if traj is None else (TRAJECTORY_NPZ, *((TRAJECTORY,) if figures else ()))
+    names = (JSON, NPZ, *(FIGURES if figures else ()), *extra)
     payload = evaluate_payload(cfg, config_file, robot, stroke, result, names)
+    if traj is not None:
+        payload = dict(payload) | {"trajectory": _trajectory_entry(traj)}
 
     def draw(directory: Path) -> None:
-        write_figures(result, robot, directory, subtitle=describe(cfg, mathtext=True))
+        subtitle = describe(cfg, mathtext=True)
+        if figures:
+            write_figures(result, robot, directory, subtitle=subtitle)
+        if traj is not None:
+            arrays = {name: np.asarray(value) for name, value in traj._asdict().items()}
+            write_atomic(directory / TRAJECTORY_NPZ, npz_bytes(arrays), durable=False)
+            if figures:
+                plot_trajectory(traj, robot, directory / TRAJECTORY, subtitle=subtitle)
 
-    _write(folder, payload, result_arrays(cfg, robot, stroke, result), draw if figures else None)
+    drawn = draw if figures or traj is not None else None
+    _write(folder, payload, result_arrays(cfg, robot, stroke, result), drawn)
     return EvaluateResult(cfg, folder, names, payload, robot, stroke, result)
+
+
+#: File name of the trajectory arrays of ``vswim evaluate --periods``.
+TRAJECTORY_NPZ = "trajectory.npz"
+
+
+def _trajectory_entry(traj: vswim.Trajectory) -> dict[str, Any]:
+    """result.json's summary of a trajectory (a straight swimmer's centre and radius: null)."""
+    radius = float(traj.radius)
+    finite = bool(np.isfinite(radius))
+    return {
+        "periods": int(np.asarray(traj.poses).shape[0] - 1),
+        "final_pose": np.asarray(traj.poses[-1]).tolist(),
+        "rotation_per_period": float(traj.rotation),
+        "circle_centre": np.asarray(traj.centre).tolist() if finite else None,
+        "circle_radius": radius if finite else None,
+    }
 
 
 def _write(

@@ -297,9 +297,16 @@ def _harmonic(theta: jax.Array, a_first: jax.Array, a_second: jax.Array) -> Four
     return FourierStroke(cos=cos, sin=sin)
 
 
-def _unit_fourier(z: jax.Array, modes: int) -> FourierStroke:
+def _rows(problem: Problem) -> int:
+    """The number ``m`` of shape coordinates of the problem's robot (rows of its strokes)."""
+    return len(problem.robot.shape_names)
+
+
+def _unit_fourier(z: jax.Array, modes: int, rows: int = 2) -> FourierStroke:
+    """The unit-norm stroke of the ``2 m K`` coefficients ``z`` (all ``cos``, then ``sin``)."""
     z = z / jnp.sqrt(jnp.sum(z**2))
-    return FourierStroke(cos=z[: 2 * modes].reshape(2, modes), sin=z[2 * modes :].reshape(2, modes))
+    half = rows * modes
+    return FourierStroke(cos=z[:half].reshape(rows, modes), sin=z[half:].reshape(rows, modes))
 
 
 def _scaled(stroke: FourierStroke, s: jax.Array) -> FourierStroke:
@@ -358,7 +365,7 @@ def decode(problem: Problem, params: dict[str, jax.Array]) -> tuple[Robot, Fouri
         beta = 0.5 * jnp.pi * jax.nn.sigmoid(params["split"])
         a = problem.budget_value
         return robot, _harmonic(theta, a * jnp.cos(beta), a * jnp.sin(beta))
-    unit = _unit_fourier(params["coefficients"], problem.modes)
+    unit = _unit_fourier(params["coefficients"], problem.modes, _rows(problem))
     if problem.budget == "amplitude":
         return robot, _scaled(unit, problem.budget_value)
     return robot, _scaled(unit, _power_scale(problem, robot, unit))
@@ -456,8 +463,8 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
             beta = float(np.clip(np.arctan2(a2, a1), 1e-3, np.pi / 2 - 1e-3))
             params["split"] = jnp.asarray(np.log(beta / (np.pi / 2 - beta)))
     elif problem.stroke == "fourier":
-        cos = np.zeros((2, problem.modes))
-        sin = np.zeros((2, problem.modes))
+        cos = np.zeros((_rows(problem), problem.modes))
+        sin = np.zeros((_rows(problem), problem.modes))
         k = min(problem.modes, c.shape[1])
         cos[:, :k], sin[:, :k] = c[:, :k], s[:, :k]
         z = np.concatenate([cos.ravel(), sin.ravel()])
@@ -505,7 +512,7 @@ def random_parameters(problem: Problem, key: jax.Array, starts: int) -> dict[str
         params["split"] = uniform_logit("split")
     if problem.stroke == "fourier":
         params["coefficients"] = jax.random.normal(
-            keys["coefficients"], (starts, 4 * problem.modes)
+            keys["coefficients"], (starts, 2 * _rows(problem) * problem.modes)
         )
     for name in problem.geometry:
         params[name] = uniform_logit(name)

@@ -10,6 +10,7 @@ subclass of :class:`Robot`, imported below.
 # registration order is the order in which the kinds are listed
 from vswim.robots import v as v
 from vswim.robots import linear as linear
+from vswim.robots import steering_v as steering_v
 
 # isort: on
 from vswim.robots.base import Robot as Robot

@@ -55,6 +55,10 @@ class Robot(abc.ABC):
             its box (``"linear"`` or ``"log"``).
         parameter_ndim: the number of dimensions of each parameter that is not a scalar
             (``{"radii": 1}``); a robot with more is a batch, to be vmapped over.
+
+    A robot whose number of shape coordinates depends on its parameters (the linear chain)
+    overrides ``shape_names``, ``shape_labels``, ``shape_units`` and ``arm_pairs`` with
+    properties, so read them through the instance (``robot.shape_names``), not the class.
     """
 
     kind: ClassVar[str]
@@ -73,7 +77,7 @@ class Robot(abc.ABC):
 
     @abc.abstractmethod
     def drag_radii(self) -> jax.Array:
-        """Dimensionless drag radii ``R_nu``, shape ``(n,)``, summing to 3."""
+        """Dimensionless drag radii ``R_nu``, shape ``(n,)``, of mean 1 (summing to ``n``)."""
 
     @abc.abstractmethod
     def reference_shape(self) -> jax.Array:

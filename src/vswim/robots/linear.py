@@ -1,8 +1,10 @@
-"""The linear three-sphere robot of Najafi & Golestanian (2004).
+"""The linear sphere chains of Najafi & Golestanian (2004): ``n >= 2`` collinear spheres.
 
-Spheres at ``x = 0``, ``l1`` and ``l1 + l2`` on the body axis; the shape is ``q = (l1, l2)``
-with mean ``(1, 1)``: both arms have mean length ``L``. Collinear spheres never couple motion
-along the axis to motion across it, so its force balance is a ``3 x 3`` axial system
+Spheres at ``x_0 = 0``, ``x_i = l_1 + ... + l_i`` on the body axis (units of ``L``, the mean
+rest arm length); the shape is ``q = (l_1, ..., l_{n-1})`` with mean ``(L_1, ..., L_{n-1})``,
+the rest lengths normalised to mean 1, and ``l_i = L_i + eps l~_i``. The default is the
+three-sphere robot with equal spheres and arms. Collinear spheres never couple motion along
+the axis to motion across it, so the force balance is an ``n x n`` axial system
 (:func:`collinear_instantaneous`).
 """
 
@@ -31,124 +33,257 @@ if TYPE_CHECKING:
 
 __all__ = ["LinearRobot", "collinear_instantaneous"]
 
+#: Chains of up to this many spheres solve their ``n x n`` axial system by the unrolled
+#: elimination of :mod:`vswim._linalg` (fused by XLA across the samples); longer ones by LAPACK.
+UNROLLED_MAX_SPHERES = 8
+
+
+def _normalised_to_mean_one(name: str, values: jax.Array, what: str) -> jax.Array:
+    """``values`` (shape ``(m,)``, positive) scaled to mean 1, without overflow.
+
+    Scaled to max 1 first, so that the sum cannot overflow (in two steps: XLA flushes the
+    subnormal ``1 / max`` to zero for ``max > 4.5e307``); a value that then underflows to 0 is
+    refused, naming ``name``.
+    """
+    root = jnp.sqrt(jnp.max(values))
+    scaled = values / root / root
+    out = float(values.shape[0]) * scaled / jnp.sum(scaled)
+    if is_concrete(out) and not np.all(np.asarray(out) > 0):
+        raise ParameterError(
+            name,
+            f"{what} normalised to mean 1 give "
+            f"{np.array2string(np.asarray(out), precision=3)}: one underflows to 0 "
+            "in float64, so their ratios must stay below about 1e300",
+        )
+    return out
+
 
 @register
 @pytree_dataclass
 class LinearRobot(Robot):
-    """The linear three-sphere robot of Najafi & Golestanian (2004).
+    """A linear chain of ``n >= 2`` spheres joined by ``n - 1`` arms along the body axis
+    (Najafi & Golestanian 2004; ``n = 3`` is their three-sphere swimmer, the default).
 
     Args:
-        delta: ``3 R_char / (2 L) > 0`` with ``R_char`` the mean sphere radius.
-        radii: the three sphere radii in any unit; they are normalised to mean 1, so that the
-            friction forces are in units of ``6 pi eta R_char L omega`` as for the V-robot.
+        delta: ``3 R_char / (2 L) > 0`` with ``R_char`` the mean sphere radius and ``L`` the
+            mean rest arm length.
+        radii: the sphere radii ``(R_1, ..., R_n)``, shape ``(n,)``, in any unit; normalised
+            to mean 1, so that the friction forces are in units of ``6 pi eta R_char L omega``
+            as for the V-robot and the physical radii are ``a_i = (2 delta / 3) R_i`` (``L``).
+            Their number ``n`` is static (part of the robot's structure); their values are
+            pytree leaves (differentiable).
+        rest_lengths: the rest arm lengths ``(L_1, ..., L_{n-1})``, shape ``(n - 1,)``, in any
+            unit; normalised to mean 1 (units of ``L``). Default all 1. Pytree leaves.
+
+    Raises:
+        ParameterError: naming ``radii`` (fewer than 2, not a vector, not positive) or
+            ``rest_lengths`` (not ``n - 1`` of them, not positive, or spheres overlapping at
+            rest: ``L_i <= a_i + a_{i+1}``).
     """
 
     delta: jax.Array
     radii: jax.Array = (1.0, 1.0, 1.0)  # type: ignore[assignment]
+    rest_lengths: jax.Array = None  # type: ignore[assignment]
 
     kind = "linear"
     title = "linear robot"
-    shape_names = ("l1", "l2")
-    shape_labels = (r"$l_1$", r"$l_2$")
-    shape_units = (r"$L$", r"$L$")
-    arm_pairs = ((0, 1), (1, 2))
-    parameter_ndim: ClassVar[Mapping[str, int]] = {"radii": 1}
+    parameter_ndim: ClassVar[Mapping[str, int]] = {"radii": 1, "rest_lengths": 1}
 
     if TYPE_CHECKING:  # the constructor takes any real numbers, stored as float64
 
-        def __init__(self, delta: Real, radii: Real = (1.0, 1.0, 1.0)) -> None: ...
+        def __init__(
+            self, delta: Real, radii: Real = (1.0, 1.0, 1.0), rest_lengths: Real | None = None
+        ) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.LinearRobot")
         object.__setattr__(self, "delta", as_float64("delta", self.delta))
         radii = as_float64("radii", self.radii)
-        if radii.shape != (3,):
-            raise ParameterError("radii", f"radii must have shape (3,), got shape {radii.shape}")
-        check_range("delta", self.delta, low=0.0)
-        check_range("radii", radii, low=0.0)
-        # scale to max 1 first, so that the sum cannot overflow (in two steps: XLA flushes
-        # the subnormal 1 / max to zero for max > 4.5e307)
-        root = jnp.sqrt(jnp.max(radii))
-        radii = radii / root / root
-        object.__setattr__(self, "radii", 3.0 * radii / jnp.sum(radii))
-        if is_concrete(radii) and not np.all(np.asarray(self.radii) > 0):
+        if radii.ndim != 1 or radii.shape[0] < 2:
             raise ParameterError(
                 "radii",
-                "radii normalised to mean 1 give "
-                f"{np.array2string(np.asarray(self.radii), precision=3)}: one underflows to 0 "
-                "in float64, so their ratios must stay below about 1e300",
+                "radii must be a vector of n >= 2 sphere radii (shape (n,)), "
+                f"got shape {radii.shape}",
             )
+        n = radii.shape[0]
+        if self.rest_lengths is None:
+            lengths = jnp.ones(n - 1, dtype=jnp.float64)
+        else:
+            lengths = as_float64("rest_lengths", self.rest_lengths)
+        if lengths.shape != (n - 1,):
+            raise ParameterError(
+                "rest_lengths",
+                f"rest_lengths must have n - 1 = {n - 1} entries (shape ({n - 1},)) for the "
+                f"{n} radii, got shape {lengths.shape}: give one rest length per arm",
+            )
+        check_range("delta", self.delta, low=0.0)
+        check_range("radii", radii, low=0.0)
+        check_range("rest_lengths", lengths, low=0.0)
+        object.__setattr__(self, "radii", _normalised_to_mean_one("radii", radii, "radii"))
+        object.__setattr__(
+            self, "rest_lengths", _normalised_to_mean_one("rest_lengths", lengths, "rest lengths")
+        )
+        if is_concrete(self.delta) and is_concrete(self.radii) and is_concrete(self.rest_lengths):
+            a = np.asarray(self.physical_radii())
+            rest = np.asarray(self.rest_lengths)
+            gap = rest - a[:-1] - a[1:]
+            if np.any(gap <= 0):
+                i = int(np.argmin(gap))
+                raise ParameterError(
+                    "rest_lengths",
+                    f"spheres {i} and {i + 1} overlap at rest: rest_lengths normalised to mean 1 "
+                    f"give L_{i + 1} = {rest[i]:.4g} <= a_{i} + a_{i + 1} = {a[i] + a[i + 1]:.4g} "
+                    "(a = (2 delta / 3) R with the radii normalised to mean 1); lengthen that "
+                    "arm or reduce delta",
+                )
+
+    # ---- the shape coordinates, one per arm -----------------------------------------------
+
+    @property
+    def sphere_count(self) -> int:
+        """The number ``n`` of spheres (static)."""
+        return int(jnp.shape(self.radii)[-1])
+
+    @property
+    def shape_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``("l1", ..., "l{n-1}")``."""
+        return tuple(f"l{i}" for i in range(1, self.sphere_count))
+
+    @property
+    def shape_labels(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``("$l_1$", ...)``."""
+        return tuple(f"$l_{{{i}}}$" for i in range(1, self.sphere_count))
+
+    @property
+    def shape_units(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``$L$`` for every arm."""
+        return (r"$L$",) * (self.sphere_count - 1)
+
+    @property
+    def arm_pairs(self) -> tuple[tuple[int, int], ...]:  # type: ignore[override]
+        """``((0, 1), (1, 2), ...)``."""
+        return tuple((i, i + 1) for i in range(self.sphere_count - 1))
+
+    # ---- geometry -------------------------------------------------------------------------
 
     def drag_radii(self) -> jax.Array:
-        """The radii normalised to mean 1."""
+        """The radii normalised to mean 1, shape ``(n,)``."""
         return self.radii
 
     def reference_shape(self) -> jax.Array:
-        """``q0 = (1, 1)``."""
-        return jnp.ones(2, dtype=self.radii.dtype)
+        """``q0 = (L_1, ..., L_{n-1})``, the rest lengths normalised to mean 1."""
+        return self.rest_lengths
 
     def body_positions(self, q: jax.Array) -> jax.Array:
-        """``[(0, 0), (l1, 0), (l1 + l2, 0)]`` for ``q = (l1, l2)``."""
+        """``[(0, 0), (l1, 0), (l1 + l2, 0), ...]`` for ``q = (l1, ..., l_{n-1})``, ``(n, 2)``."""
         zero = jnp.zeros_like(q[0])
-        return jnp.stack(
-            [jnp.stack([zero, zero]), jnp.stack([q[0], zero]), jnp.stack([q[0] + q[1], zero])]
-        )
+        x = [zero, q[0]]
+        for i in range(1, q.shape[0]):
+            x.append(x[-1] + q[i])
+        return jnp.stack([jnp.stack([xi, zero]) for xi in x])
 
     def arm_lengths(self, q: jax.Array) -> jax.Array:
-        """``(l1, l2)``."""
+        """``(l1, ..., l_{n-1})``."""
         return q
 
+    # ---- dynamics -------------------------------------------------------------------------
+
     def instantaneous(self, q: jax.Array, q_rate: jax.Array, model: Model) -> Instant:
-        """The axial ``3 x 3`` solve of :func:`collinear_instantaneous`."""
+        """The axial ``n x n`` solve of :func:`collinear_instantaneous`."""
         return collinear_instantaneous(self, q, q_rate, model)
 
-    def asymptotic_drift(self, eps: jax.Array, stroke: FourierStroke, model: Model) -> jax.Array:
-        """Golestanian & Ajdari's leading-order drift (:func:`vswim.analytic.linear_drift`)."""
-        return analytic.linear_drift(self.radii, self.delta, eps, stroke, model)
+    def asymptotic_drift(
+        self, eps: jax.Array, stroke: FourierStroke, model: Model
+    ) -> jax.Array | None:
+        """Golestanian & Ajdari's leading-order drift (:func:`vswim.analytic.linear_drift`)
+        for three spheres; ``None`` for other ``n``."""
+        if self.sphere_count != 3:
+            return None
+        return analytic.linear_drift(
+            self.radii, self.delta, eps, stroke, model, rest_lengths=self.rest_lengths
+        )
 
     def asymptotic_drift_formula(self, model: Model) -> str:
         """Golestanian & Ajdari (2008), with the factor of the model's coupling."""
-        formula = (
-            "V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 eps^2 delta <l~1 dl~2/dtau> "
-            "(Golestanian & Ajdari 2008, Oseen coupling delta/2)"
-        )
+        if self.sphere_count != 3:
+            return ""
+        if np.all(np.asarray(self.rest_lengths) == 1.0):
+            formula = (
+                "V = (7/2) R1 R2 R3 / (R1 + R2 + R3)^2 eps^2 delta <l~1 dl~2/dtau> "
+                "(Golestanian & Ajdari 2008, Oseen coupling delta/2)"
+            )
+        else:
+            formula = (
+                "V = 2 R1 R2 R3 / (R1 + R2 + R3)^2 [1/L1^2 + 1/L2^2 - 1/(L1 + L2)^2] "
+                "eps^2 delta <l~1 dl~2/dtau> (Golestanian & Ajdari 2008, Oseen coupling "
+                "delta/2)"
+            )
         if model.coupling != 0.5:
             formula += " x 2 for the paper's coupling delta"
         return formula
 
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
-        """The drift of the phase problem at ``theta = pi/2``; no other optimum is known in
-        closed form."""
-        if problem.stroke == "phase" and problem.objective == "drift":
+        """The drift of the phase problem at ``theta = pi/2`` (three spheres); no other optimum
+        is known in closed form."""
+        if self.sphere_count == 3 and problem.stroke == "phase" and problem.objective == "drift":
             value = analytic.linear_drift(
                 self.radii, float(self.delta), float(problem.eps), harmonic_stroke(np.pi / 2),
-                problem.hydro,
+                problem.hydro, rest_lengths=self.rest_lengths,
             )  # fmt: skip
-            formula = "V = (7/4) R1 R2 R3 / (sum R)^2 eps^2 delta at theta = pi/2"
+            if np.all(np.asarray(self.rest_lengths) == 1.0):
+                formula = "V = (7/4) R1 R2 R3 / (sum R)^2 eps^2 delta at theta = pi/2"
+            else:
+                formula = (
+                    "V = R1 R2 R3 / (sum R)^2 [1/L1^2 + 1/L2^2 - 1/(L1 + L2)^2] eps^2 delta "
+                    "at theta = pi/2"
+                )
             return {"value": float(value), "formula": formula, "theta": float(np.pi / 2)}
         return None
 
+    # ---- configs --------------------------------------------------------------------------
+
+    def concrete(self) -> LinearRobot:
+        """This robot with plain float64 values, not normalised again: the radii and rest
+        lengths are normalised already, and normalising them twice could change their last
+        bits (so that result.json's numbers would not be those of the configured robot)."""
+        return jax.tree.map(lambda leaf: jnp.asarray(np.asarray(leaf, dtype=float)), self)
+
     @classmethod
     def config_defaults(cls) -> dict[str, Any]:
-        """``delta = 0.01``, equal radii."""
-        return {"delta": 0.01, "radii": (1.0, 1.0, 1.0)}
+        """``delta = 0.01``, three equal radii, two unit rest lengths."""
+        return {"delta": 0.01, "radii": (1.0, 1.0, 1.0), "rest_lengths": (1.0, 1.0)}
 
     def describe(self, symbols: Mapping[str, str]) -> str:
-        """``linear robot, radii ..., delta = ...`` (the radii normalised to mean 1)."""
+        """``linear robot, radii ..., delta = ...`` (radii and rest lengths normalised to mean
+        1; the rest lengths only where they are not all 1)."""
         radii = ", ".join(f"{a:.4g}" for a in np.asarray(self.radii))
-        return f"linear robot, radii {radii}, {symbols['delta']} = {float(self.delta):.4g}"
+        text = f"linear robot, radii {radii}"
+        rest = np.asarray(self.rest_lengths)
+        if not np.all(rest == 1.0):
+            text += ", rest lengths " + ", ".join(f"{x:.4g}" for x in rest)
+        return text + f", {symbols['delta']} = {float(self.delta):.4g}"
 
 
 def collinear_instantaneous(
     robot: LinearRobot, q: jax.Array, q_rate: jax.Array, hydro: ModelLike
 ) -> Instant:
-    """Force- and torque-free motion of the linear robot from its ``3 x 3`` axial system.
+    """Force- and torque-free motion of a linear robot from its ``n x n`` axial system.
 
     With the spheres on the ``x`` axis every pair has ``n = e_x``, so the model matrix does not
     couple ``x`` to ``y`` and the stroke moves the spheres along ``x`` only: ``U_y = Omega = 0``
-    and only the axial block ``X`` (``X_nu,nu = s_nu``, ``X_nu,mu = (alpha + beta) / r``)
-    matters. With ``K = X`` (a resistance) or ``K = X^-1`` (a mobility) the axial forces are
-    ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``.
+    and only the axial block ``X`` (``X_nu,nu = s_nu``, ``X_nu,mu = (alpha + beta) / r``,
+    built pair by pair) matters. With ``K = X`` (a resistance) or ``K = X^-1`` (a mobility)
+    the axial forces are ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``. Up to
+    :data:`UNROLLED_MAX_SPHERES` spheres the mobility is solved and the definiteness taken by
+    the unrolled elimination (:mod:`vswim._linalg`); beyond, by LAPACK (``jnp.linalg.solve``,
+    and the smallest eigenvalue of the symmetric ``X``, which has the same sign as its
+    smallest pivot).
+
+    Args:
+        robot: the chain.
+        q: its shape ``(l_1, ..., l_{n-1})``, units of ``L``, shape ``(n - 1,)``.
+        q_rate: ``dq/dtau``, same shape.
+        hydro: the hydrodynamic model.
     """
     hydro = hydro_models.get(hydro)
     x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
@@ -164,7 +299,12 @@ def collinear_instantaneous(
         rows[nu][mu] = rows[mu][nu] = (alpha + beta) / dist
     matrix = jnp.stack([jnp.stack(row) for row in rows])
     rhs = jnp.stack([jnp.ones_like(v_shape), v_shape], axis=1)
-    k_rhs = hydro.apply(matrix, rhs)
+    if n <= UNROLLED_MAX_SPHERES:
+        k_rhs = hydro.apply(matrix, rhs)
+        definiteness = smallest_pivot(matrix)
+    else:
+        k_rhs = matrix @ rhs if hydro.is_resistance else jnp.linalg.solve(matrix, rhs)
+        definiteness = jnp.linalg.eigvalsh(matrix)[0]
     drag = jnp.sum(k_rhs[:, 0])
     ux = -jnp.sum(k_rhs[:, 1]) / drag
     axial = -(ux * k_rhs[:, 0] + k_rhs[:, 1])
@@ -180,5 +320,5 @@ def collinear_instantaneous(
         multipliers=-j_t_f,
         power=-(axial @ v),
         drag=drag,
-        definiteness=smallest_pivot(matrix),
+        definiteness=definiteness,
     )

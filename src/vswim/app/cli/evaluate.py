@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import math
+
+import numpy as np
 
 import vswim
 from vswim.app.cli._common import EXIT_OK, add_output_options
 from vswim.app.results import describe
 from vswim.app.run import evaluate
 
-__all__ = ["DESCRIPTION", "EPILOG", "FILES", "add_arguments", "command", "period_lines"]
+__all__ = [
+    "DESCRIPTION", "EPILOG", "FILES", "add_arguments", "command", "period_lines", "turning_lines",
+]  # fmt: skip
 
 FILES = """\
   result.npz       time series over one period: one array per field of vswim.SwimResult
@@ -33,19 +38,26 @@ The summary gives the drift V = <U_x> (mean swimming velocity, L omega), the mea
 (6 pi eta R_char L^2 omega^2), the Lighthill efficiency E = 3 V^2 / P, and the small-amplitude
 asymptotic drift with its relative difference from V: for the V-robot the paper's eq. V,
 V = 2 eps^2 delta U(Phi, rho) <l~ dphi~/dtau> (halved for the physical 'oseen' and 'rpy'
-couplings), for the linear robot Golestanian & Ajdari's formula.
+couplings), for the linear robot Golestanian & Ajdari's formula. For a robot that turns it
+also gives the rotation dalpha and displacement d per period and the radius
+|d| / (2 |sin(dalpha / 2)|) of the circle it swims on.
 
 Files written to DIR (each atomically: a partial file is never left behind):
   result.json      drift, power, efficiency, eps, hydro, samples, robot parameters (with drag
                    and physical sphere radii), the stroke's Fourier coefficients cos and sin
                    (2 x K, row 0: l or l1, row 1: phi or l2), the asymptotic drift and relative
                    difference, versions, and the config echoed back with its defaults
-{FILES}"""
+{FILES}
+With --periods M, also (the motion over M periods composed exactly in SE(2)):
+  trajectory.npz   the fields of vswim.trajectory: the pose (x, y, alpha) at each period end,
+                   the paths over M periods, the circle's centre and radius
+  trajectory.png   the robot along its lab-frame path, and the circle of a turning robot"""
 
 EPILOG = """\
 examples:
   vswim evaluate configs/default.toml                  # writes to [output] dir
   vswim evaluate configs/default.toml --out /tmp/run1  # writes to /tmp/run1
+  vswim evaluate configs/default.toml --periods 20     # and the trajectory over 20 periods
 
 exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
 
@@ -53,28 +65,59 @@ exit status: 0 success, 2 usage or configuration error (nothing is written), 1 o
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``vswim evaluate``."""
     add_output_options(parser)
+    parser.add_argument(
+        "--periods",
+        metavar="M",
+        type=int,
+        default=None,
+        help="also compose the motion over M periods exactly in SE(2) and write "
+        "trajectory.npz and trajectory.png (the robot along its lab-frame path, the circle of "
+        "a turning robot)",
+    )
 
 
 def command(args: argparse.Namespace) -> int:
     """``vswim evaluate``: :func:`vswim.app.run.evaluate`, then the summary on stdout."""
-    done = evaluate(args.config, args.out, no_figures=args.no_figures)
+    done = evaluate(args.config, args.out, no_figures=args.no_figures, periods=args.periods)
     reference = done.payload["analytic"]
     asymptotic, relative = reference["drift"], reference["relative_difference"]
-    rel = f"{relative:+.3e}" if relative is not None else "undefined (asymptotic drift is 0)"
+    if asymptotic is None or not math.isfinite(asymptotic):
+        analytic = [f"  asymptotic  no closed form is known for the {done.robot.title}"]
+    else:
+        rel = f"{relative:+.3e}" if relative is not None else "undefined (asymptotic drift is 0)"
+        analytic = [
+            f"  asymptotic  V0 = {asymptotic:.6e} L omega, relative difference (V - V0)/V0 = {rel}",
+            f"              from {reference['formula']}",
+        ]
     print(
         "\n".join(
             [
                 f"vswim evaluate {args.config}",
                 f"  run         {describe(done.config)}",
                 *period_lines(done.result),
-                f"  asymptotic  V0 = {asymptotic:.6e} L omega, relative difference "
-                f"(V - V0)/V0 = {rel}",
-                f"              from {reference['formula']}",
+                *turning_lines(done.result),
+                *analytic,
                 f"  wrote       {done.out}/: {', '.join(done.files)}",
             ]
         )
     )
     return EXIT_OK
+
+
+def turning_lines(result: vswim.SwimResult) -> list[str]:
+    """For a robot that turns (rotation per period ``dalpha != 0``): ``dalpha``, the
+    displacement ``d`` per period and the radius ``|d| / (2 |sin(dalpha / 2)|)`` of the
+    circle it swims on (docs/model.md §5); nothing for one that swims straight."""
+    dalpha = float(result.rotation)
+    if dalpha == 0.0:
+        return []
+    dx, dy = (float(x) for x in np.asarray(result.displacement))
+    radius = math.hypot(dx, dy) / (2.0 * abs(math.sin(dalpha / 2.0)))
+    return [
+        f"  rotation    dalpha = {dalpha:.6e} rad per period, displacement d = "
+        f"({dx:.6e}, {dy:.6e}) L",
+        f"  circle      radius |d| / (2 |sin(dalpha / 2)|) = {radius:.6e} L",
+    ]
 
 
 def period_lines(result: vswim.SwimResult) -> list[str]:

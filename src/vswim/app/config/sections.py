@@ -97,7 +97,9 @@ class RobotConfig:
     The keys besides ``kind`` are those of the robot class registered under ``kind``
     (:meth:`vswim.robots.Robot.config_defaults`): for the V-robot ``Phi`` (mean half-angle
     between the arms, radians), ``rho`` (radius ratio ``R1 / R0``) and ``delta``; for the
-    linear robot ``delta`` and ``radii`` (the three sphere radii, any unit). ``delta`` is
+    linear robot ``delta``, ``radii`` (the ``n >= 2`` sphere radii, any unit) and
+    ``rest_lengths`` (the ``n - 1`` rest arm lengths, any unit; default two unit arms, so a
+    chain of other than three spheres needs them). ``delta`` is
     ``3 R_char / (2 L)``, the sphere size relative to the mean arm length ``L``, for every
     robot. Each key reads as an attribute (``cfg.robot.Phi``), ``None`` for a key of another
     kind of robot.
