@@ -9,6 +9,8 @@ with the radii normalised to mean 1, lengths in the mean rest arm length ``L``, 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -18,6 +20,8 @@ from jax.test_util import check_grads
 import vswim
 from vswim.balance import instantaneous_general
 from vswim.robots.linear import UNROLLED_MAX_SPHERES, collinear_instantaneous
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def golestanian_ajdari(radii, rest_lengths, delta, eps, theta, hydro):
@@ -213,3 +217,15 @@ def test_four_sphere_robot_from_a_config(tmp_path):
     assert done.payload["drift"] == pytest.approx(float(want.drift), rel=1e-12)
     assert done.payload["robot"]["rest_lengths"] == [1.0, 0.8, 1.2]
     assert "result.json" in {p.name for p in tmp_path.iterdir()}
+
+
+def test_the_efficiency_is_written_with_the_robots_own_sum_of_radii(tmp_path):
+    """Lighthill's ``E = (sum R) V^2 / P``: a chain of four spheres of mean radius 1 has
+    ``sum R = 4``, and result.json and the summary say so."""
+    from vswim.app.config import load_config
+    from vswim.app.run import evaluate
+
+    done = evaluate(load_config(CONFIGS / "linear_four_spheres.toml"), tmp_path, no_figures=True)
+    assert done.payload["units"]["efficiency"] == "E = 4 V^2 / P, dimensionless"
+    v, p = done.payload["drift"], done.payload["power"]
+    assert done.payload["efficiency"] == pytest.approx(4 * v**2 / p, rel=1e-12)

@@ -34,6 +34,7 @@ __all__ = [
     "concrete",
     "describe",
     "describe_run",
+    "efficiency_formula",
     "evaluate_payload",
     "expect_entry",
     "history_entry",
@@ -42,6 +43,7 @@ __all__ = [
     "objective_of_loss",
     "result_arrays",
     "run_payload",
+    "units",
     "versions",
     "write_results",
 ]
@@ -57,6 +59,18 @@ UNITS = {
     "power": "6 pi eta R_char L^2 omega^2",
     "efficiency": "E = 3 V^2 / P, dimensionless",
 }
+
+
+def efficiency_formula(drag_radii: Any) -> str:
+    """Lighthill's efficiency for a robot of these drag radii, ``E = (sum R) V^2 / P``, with the
+    sum written out (3 for the three-sphere robots, ``n`` for a chain of ``n`` spheres)."""
+    return f"E = {float(np.sum(np.asarray(drag_radii))):g} V^2 / P"
+
+
+def units(robot: Robot) -> dict[str, str]:
+    """:data:`UNITS`, with the robot's own efficiency formula."""
+    efficiency = f"{efficiency_formula(robot.drag_radii())}, dimensionless"
+    return dict(UNITS) | {"efficiency": efficiency}
 
 
 def robot_entry(cfg: Config, robot: Robot) -> dict[str, Any]:
@@ -335,7 +349,7 @@ def evaluate_payload(
         "robot": robot_entry(cfg, robot),
         "stroke": stroke_entry(cfg, robot, stroke),
         "analytic": {"drift": asymptotic, "relative_difference": relative, "formula": formula},
-        "units": dict(UNITS),
+        "units": units(robot),
         "versions": versions(),
         "config": cfg.to_dict(),
         "files": list(files),
@@ -398,7 +412,7 @@ def run_payload(
         "history": history_entry(kind, opt, origins),
         "analytic": reference,
         "expect": expect_entry(cfg, robot, scaled, mode, reference),
-        "units": dict(UNITS),
+        "units": units(robot),
         "versions": versions(),
         "config": cfg.to_dict(),
         "files": list(files),

@@ -9,7 +9,7 @@ import numpy as np
 
 import vswim
 from vswim.app.cli._common import EXIT_OK, add_output_options
-from vswim.app.results import describe
+from vswim.app.results import describe, efficiency_formula
 from vswim.app.run import evaluate
 
 __all__ = [
@@ -94,7 +94,7 @@ def command(args: argparse.Namespace) -> int:
             [
                 f"vswim evaluate {args.config}",
                 f"  run         {describe(done.config)}",
-                *period_lines(done.result),
+                *period_lines(done.result, done.robot),
                 *turning_lines(done.result),
                 *analytic,
                 f"  wrote       {done.out}/: {', '.join(done.files)}",
@@ -120,9 +120,10 @@ def turning_lines(result: vswim.SwimResult) -> list[str]:
     ]
 
 
-def period_lines(result: vswim.SwimResult) -> list[str]:
+def period_lines(result: vswim.SwimResult, robot: vswim.Robot) -> list[str]:
+    """The period means of one simulation, with their units."""
     return [
         f"  drift       V = {float(result.drift):.6e} L omega",
         f"  power       P = {float(result.power):.6e} (6 pi eta R_char L^2 omega^2)",
-        f"  efficiency  E = 3 V^2 / P = {float(result.efficiency):.6e}",
+        f"  efficiency  {efficiency_formula(robot.drag_radii())} = {float(result.efficiency):.6e}",
     ]

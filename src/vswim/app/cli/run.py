@@ -16,6 +16,7 @@ from vswim.app.cli._common import EXIT_OK, add_output_options, non_negative_floa
 from vswim.app.cli.evaluate import FILES
 from vswim.app.config import Config
 from vswim.app.plots import CONVERGENCE
+from vswim.app.results import efficiency_formula
 from vswim.app.run import CHECKPOINT_SECONDS, run
 
 __all__ = ["DESCRIPTION", "EPILOG", "add_arguments", "command"]
@@ -212,7 +213,8 @@ def _print_summary(
     lines += [
         f"  drift       V = {payload['drift']:.6e} L omega",
         f"  power       P = {payload['power']:.6e} (6 pi eta R_char L^2 omega^2)",
-        f"  efficiency  E = 3 V^2 / P = {payload['efficiency']:.6e}",
+        f"  efficiency  {efficiency_formula(payload['robot']['drag_radii'])} = "
+        f"{payload['efficiency']:.6e}",
     ]
     ref = payload["analytic"]
     if ref is not None:
