@@ -15,6 +15,7 @@ from vswim.hydro import oseen as oseen
 from vswim.hydro import rpy as rpy
 
 # isort: on
+from vswim.hydro.base import Mobility as Mobility
 from vswim.hydro.base import Model as Model
 from vswim.hydro.base import ModelLike as ModelLike
 from vswim.hydro.base import get as get

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 from vswim._checks import ParameterError, ParameterTypeError
 from vswim._linalg import solve_small
 
-__all__ = ["Model", "ModelLike", "get", "model_names", "register"]
+__all__ = ["Mobility", "Model", "ModelLike", "get", "model_names", "register"]
 
 
 class Model(abc.ABC):
@@ -109,6 +109,17 @@ class Model(abc.ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+class Mobility(Model):
+    """A model defined by its mobility ``M = R^-1``: the self block of sphere ``nu`` is
+    ``I / R_nu`` (Stokes drag), the pairs are the subclass's."""
+
+    is_resistance = False
+
+    def self_coefficient(self, drag_radius: jax.Array) -> jax.Array:
+        """``s = 1 / R_nu``."""
+        return 1.0 / drag_radius
 
 
 ModelLike = Model | str

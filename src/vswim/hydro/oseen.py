@@ -10,23 +10,18 @@ import jax
 import jax.numpy as jnp
 
 from vswim._pytree import pytree_dataclass
-from vswim.hydro.base import Model, register
+from vswim.hydro.base import Mobility, register
 
 __all__ = ["Oseen"]
 
 
 @register
 @pytree_dataclass
-class Oseen(Model):
+class Oseen(Mobility):
     """The Oseen mobility; no parameters."""
 
     name = "oseen"
     coupling = 0.5
-    is_resistance = False
-
-    def self_coefficient(self, drag_radius: jax.Array) -> jax.Array:
-        """``s = 1 / R_nu`` (a mobility)."""
-        return 1.0 / drag_radius
 
     def pair_coefficients(
         self, dist: jax.Array, drag_nu: jax.Array, drag_mu: jax.Array, delta: jax.Array

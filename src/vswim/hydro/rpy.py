@@ -15,23 +15,18 @@ from __future__ import annotations
 import jax
 
 from vswim._pytree import pytree_dataclass
-from vswim.hydro.base import Model, register
+from vswim.hydro.base import Mobility, register
 
 __all__ = ["RPY"]
 
 
 @register
 @pytree_dataclass
-class RPY(Model):
+class RPY(Mobility):
     """The Rotne-Prager-Yamakawa mobility; no parameters."""
 
     name = "rpy"
     coupling = 0.5
-    is_resistance = False
-
-    def self_coefficient(self, drag_radius: jax.Array) -> jax.Array:
-        """``s = 1 / R_nu`` (a mobility)."""
-        return 1.0 / drag_radius
 
     def pair_coefficients(
         self, dist: jax.Array, drag_nu: jax.Array, drag_mu: jax.Array, delta: jax.Array
