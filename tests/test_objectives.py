@@ -263,7 +263,7 @@ def test_a_registered_objective_is_optimised_like_the_shipped_ones(monkeypatch):
     least where ``sin(2 Phi) cos(theta)`` is, so at ``Phi = 1.2`` (``sin 2 Phi > 0``) the loss
     falls as ``theta`` grows towards ``pi``."""
     lazy = kinds.Objective("lazy", "power", -1.0, 1, "P", "P", "eps^2 delta", "least power")
-    monkeypatch.setitem(kinds._REGISTRY, lazy.name, lazy)
+    monkeypatch.setitem(kinds.OBJECTIVES_BY_NAME._entries, lazy.name, lazy)
     problem = Problem(
         robot=vswim.VRobot(1.2, 0.3, 1e-4), eps=1e-3, fixed_stroke=vswim.harmonic_stroke(1.0),
         budget_value=np.sqrt(2.0), Phi_bounds=(0.5, 2.5), rho_bounds=(0.1, 10.0),

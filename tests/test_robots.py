@@ -245,7 +245,7 @@ def test_a_registered_robot_runs_from_a_config_with_figures(monkeypatch, tmp_pat
     from vswim.app.run import evaluate
     from vswim.robots import base
 
-    monkeypatch.setitem(base._REGISTRY, Chain.kind, Chain)
+    monkeypatch.setitem(base.ROBOTS_BY_KIND._entries, Chain.kind, Chain)
     eps, delta, theta = 1e-3, 1e-3, 1.1
     cfg = parse_config(
         {

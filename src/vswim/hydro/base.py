@@ -24,8 +24,9 @@ from typing import ClassVar, TypeVar
 import jax
 import jax.numpy as jnp
 
-from vswim._checks import ParameterError, ParameterTypeError
+from vswim._checks import ParameterTypeError
 from vswim._linalg import solve_small
+from vswim._registry import Registry
 
 __all__ = ["Mobility", "Model", "ModelLike", "get", "model_names", "register"]
 
@@ -125,20 +126,19 @@ class Mobility(Model):
 ModelLike = Model | str
 M = TypeVar("M", bound=type[Model])
 
-_REGISTRY: dict[str, type[Model]] = {}
+#: The models by name.
+MODELS_BY_NAME: Registry[type[Model]] = Registry("hydro", "hydro", lambda cls: cls.name)
 
 
 def register(cls: M) -> M:
     """Class decorator: make ``cls.name`` a shorthand for ``cls()`` everywhere."""
-    if cls.name in _REGISTRY:
-        raise ValueError(f"a hydrodynamic model named {cls.name!r} is registered already")
-    _REGISTRY[cls.name] = cls
+    MODELS_BY_NAME.register(cls)
     return cls
 
 
 def model_names() -> tuple[str, ...]:
     """The names of the registered models, in the order they were registered."""
-    return tuple(_REGISTRY)
+    return MODELS_BY_NAME.names()
 
 
 def get(hydro: ModelLike) -> Model:
@@ -150,11 +150,10 @@ def get(hydro: ModelLike) -> Model:
     """
     if isinstance(hydro, Model):
         return hydro
-    names = ", ".join(map(repr, _REGISTRY))
     if not isinstance(hydro, str):
         raise ParameterTypeError(
-            "hydro", f"hydro must be one of {names} or a vswim.hydro.Model, got {hydro!r}"
+            "hydro",
+            f"hydro must be one of {MODELS_BY_NAME.allowed()} or a vswim.hydro.Model, "
+            f"got {hydro!r}",
         )
-    if hydro not in _REGISTRY:
-        raise ParameterError("hydro", f"hydro must be one of {names}, got {hydro!r}")
-    return _REGISTRY[hydro]()
+    return MODELS_BY_NAME.get(hydro)()

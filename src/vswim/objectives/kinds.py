@@ -13,7 +13,7 @@ import dataclasses
 
 import jax
 
-from vswim._checks import ParameterError
+from vswim._registry import Registry
 
 __all__ = ["Objective", "get", "names", "register"]
 
@@ -65,20 +65,18 @@ class Objective:
         return -self.sign * loss
 
 
-_REGISTRY: dict[str, Objective] = {}
+#: The objectives by name.
+OBJECTIVES_BY_NAME: Registry[Objective] = Registry("objective", "objective", lambda o: o.name)
 
 
 def register(objective: Objective) -> Objective:
     """Make ``objective`` known by its name."""
-    if objective.name in _REGISTRY:
-        raise ValueError(f"an objective named {objective.name!r} is registered already")
-    _REGISTRY[objective.name] = objective
-    return objective
+    return OBJECTIVES_BY_NAME.register(objective)
 
 
 def names() -> tuple[str, ...]:
     """The registered objective names, in the order they were registered."""
-    return tuple(_REGISTRY)
+    return OBJECTIVES_BY_NAME.names()
 
 
 def get(name: str) -> Objective:
@@ -87,12 +85,7 @@ def get(name: str) -> Objective:
     Raises:
         ParameterError: (parameter ``"objective"``) no objective of that name.
     """
-    if name not in _REGISTRY:
-        raise ParameterError(
-            "objective",
-            f"objective must be one of {', '.join(map(repr, _REGISTRY))}, got {name!r}",
-        )
-    return _REGISTRY[name]
+    return OBJECTIVES_BY_NAME.get(name)
 
 
 DRIFT = register(Objective("drift", "drift", 1.0, 1, "V", "V", "eps^2 delta", "fastest drift"))

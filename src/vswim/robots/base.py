@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError
+from vswim._registry import Registry
 
 if TYPE_CHECKING:
     from vswim.balance import Instant
@@ -212,20 +213,19 @@ def physical_radii(robot: Robot) -> jax.Array:
 
 R = TypeVar("R", bound=type[Robot])
 
-_REGISTRY: dict[str, type[Robot]] = {}
+#: The robot classes by ``[robot] kind``.
+ROBOTS_BY_KIND: Registry[type[Robot]] = Registry("kind", "robot kind", lambda cls: cls.kind)
 
 
 def register(cls: R) -> R:
     """Class decorator: ``[robot] kind = cls.kind`` builds a ``cls``."""
-    if cls.kind in _REGISTRY:
-        raise ValueError(f"a robot of kind {cls.kind!r} is registered already")
-    _REGISTRY[cls.kind] = cls
+    ROBOTS_BY_KIND.register(cls)
     return cls
 
 
 def kinds() -> tuple[str, ...]:
     """The registered robot kinds, in the order they were registered."""
-    return tuple(_REGISTRY)
+    return ROBOTS_BY_KIND.names()
 
 
 def get(kind: str) -> type[Robot]:
@@ -234,8 +234,4 @@ def get(kind: str) -> type[Robot]:
     Raises:
         ParameterError: (parameter ``"kind"``) no robot of that kind is registered.
     """
-    if kind not in _REGISTRY:
-        raise ParameterError(
-            "kind", f"robot kind must be one of {', '.join(map(repr, _REGISTRY))}, got {kind!r}"
-        )
-    return _REGISTRY[kind]
+    return ROBOTS_BY_KIND.get(kind)
