@@ -14,7 +14,6 @@ import subprocess
 import sys
 import time
 import tomllib
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -382,25 +381,41 @@ def test_an_interrupted_sweep_resumes_and_refuses_another_sweeps_directory(tmp_p
         sweep.run_sweep(other, tmp_path / "cut", resume=True, figures=False)
 
 
+_MEMORY_SCRIPT = """
+import json, sys, tracemalloc
+import jax
+jax.config.update("jax_enable_x64", True)
+from vswim.app import sweep
+peaks = {}
+for k, num in enumerate((100, 100, 400)):
+    axes = {"Phi": {"low": 0.6, "high": 2.5, "num": num},
+            "rho": {"low": 0.1, "high": 3.0, "num": num, "scale": "log"}}
+    doc = {"sweep": {"axes": axes, "chunk": 4096}, "robot": {"delta": 1e-3},
+           "stroke": {"eps": 1e-3}, "model": {"hydro": "paper", "samples": 16}}
+    spec = sweep.parse_sweep(doc, "test.toml")  # num^2 points, 7 fields
+    tracemalloc.start()
+    sweep.run_sweep(spec, f"{sys.argv[1]}/{k}", figures=False)
+    peaks[k] = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+print(json.dumps(peaks))
+"""
+
+
 def test_memory_is_bounded_by_the_chunk_not_the_number_of_points(tmp_path):
     """Host allocations (tracemalloc sees numpy's) of a sweep 16 times larger stay within a
     small fraction of one of its fields: nothing is held per point, chunks are streamed
-    (what grows is only the list of each axis's values in sweep.json). Each size runs twice
-    and the second run is measured: the first compiles its chunk program, and writing that
-    to the persistent compilation cache allocates the serialised program (about 0.35 MB, seen
-    in a fresh clone), which does not grow with the points."""
-    peaks = {}
-    for k, num in enumerate((100, 100, 400, 400)):
-        axes = {"Phi": {"low": 0.6, "high": 2.5, "num": num},
-                "rho": {"low": 0.1, "high": 3.0, "num": num, "scale": "log"}}  # fmt: skip
-        spec = _spec(axes, {"chunk": 4096})  # num^2 points, 7 fields
-        tracemalloc.start()
-        sweep.run_sweep(spec, tmp_path / str(k), figures=False)
-        peaks[k] = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
+    (what grows is only the list of each axis's values in sweep.json). Measured in a fresh
+    process: inside the whole suite, state left by earlier tests made the larger sweep's peak
+    about 0.35 MB higher now and then (never when this test ran alone)."""
+    done = subprocess.run(
+        [sys.executable, "-c", _MEMORY_SCRIPT, str(tmp_path)], env=_env(), capture_output=True,
+        text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    peaks = {int(k): v for k, v in json.loads(done.stdout.split("\n")[-2]).items()}
     one_field = 8 * 400**2
-    assert peaks[3] - peaks[1] < 0.25 * one_field, peaks
-    assert peaks[3] < one_field, peaks
+    assert peaks[2] - peaks[1] < 0.25 * one_field, peaks
+    assert peaks[2] < one_field, peaks
 
 
 @pytest.mark.slow
