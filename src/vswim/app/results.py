@@ -261,6 +261,8 @@ def analytic_entry(
         return None
     entry = dict(ref)
     entry["relative_difference"] = (value - ref["value"]) / ref["value"] if ref["value"] else None
+    # the optimiser's value over the small-amplitude certificate (1 at small eps)
+    entry["ratio"] = value / ref["value"] if ref["value"] else None
     if ref.get("equal_split_value"):
         # what freeing the split between l~ and phi~ gains over the paper's equal amplitudes
         entry["gain_over_equal_split"] = value / ref["equal_split_value"] - 1.0

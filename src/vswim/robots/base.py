@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar, cast
 
@@ -28,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from vswim._checks import ParameterError
+from vswim._checks import ParameterError, ParameterTypeError
 from vswim._registry import Registry
 
 if TYPE_CHECKING:
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
     from vswim.objectives import Problem
     from vswim.stroke import FourierStroke
 
-__all__ = ["Robot", "get", "kinds", "physical_radii", "register"]
+__all__ = ["Robot", "describe_config_value", "get", "kinds", "physical_radii", "register"]
 
 
 class Robot(abc.ABC):
@@ -141,10 +142,14 @@ class Robot(abc.ABC):
         return None
 
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
-        """The small-amplitude optimum of ``problem`` at this robot's geometry, where one is
-        known (see :func:`vswim.objectives.asymptotic_reference`); ``None`` otherwise."""
-        del problem
-        return None
+        """The small-amplitude optimum of ``problem`` at this robot's geometry (see
+        :func:`vswim.objectives.asymptotic_reference`), ``None`` where none is known. By
+        default the certificate of :func:`vswim.small_amplitude.problem_optimum`, from the
+        curvature of the robot's connection and its power metric; a robot with closed forms
+        may return those instead."""
+        from vswim.small_amplitude import problem_optimum
+
+        return problem_optimum(problem, self)
 
     # ---- parameters and configs -----------------------------------------------------------
 
@@ -160,20 +165,72 @@ class Robot(abc.ABC):
         return self.replace(**values)
 
     def parameters(self) -> dict[str, Any]:
-        """The robot's float parameters (its pytree leaves), by name."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(cast(Any, self))}
+        """The robot's float parameters (its pytree leaves), by name; not its
+        :meth:`structure`."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(cast(Any, self))
+            if not f.metadata.get("static", False)
+        }
+
+    def structure(self) -> dict[str, Any]:
+        """The robot's static fields (declared with :func:`vswim._pytree.static_field`: which
+        spheres the arms join, which coordinates the stroke drives, ...), by name: part of the
+        pytree's structure, so the same for every robot of a batch; empty for most robots."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(cast(Any, self))
+            if f.metadata.get("static", False)
+        }
 
     def replace(self, **values: Any) -> Robot:
         """This robot with some of its parameters replaced (through the constructor, so
         concrete values are checked; traced values pass through)."""
-        return type(self)(**(self.parameters() | values))
+        return type(self)(**(self.structure() | self.parameters() | values))
 
     @classmethod
     @abc.abstractmethod
     def config_defaults(cls) -> dict[str, Any]:
         """The keys of this robot's ``[robot]`` table (besides ``kind``) with their defaults,
         in the order :meth:`to_config` writes them. A float default takes a number, a tuple
-        default an array of numbers."""
+        default an array of numbers (see :meth:`config_value`)."""
+
+    @classmethod
+    def config_value(cls, key: str, value: Any) -> Any:
+        """The value of ``key`` in a config's ``[robot]`` table, as TOML reads it (a number, a
+        string, an array, a table), checked for its type and returned in the form of its
+        default in :meth:`config_defaults` (a float, or a tuple for an array), which
+        :meth:`from_config` takes. Ranges and the consistency of several keys are left to the
+        constructor.
+
+        Here a key whose default is a float takes a finite number (an integer is converted, a
+        boolean refused), any other key a flat array of finite numbers. A robot with keys of
+        other types (integers, strings, nested arrays) overrides this for those keys.
+
+        Raises:
+            ParameterTypeError, ParameterError: (parameter ``key``) with a message
+                ``"<key> must ..."`` saying what is allowed.
+        """
+        if isinstance(cls.config_defaults()[key], float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterTypeError(
+                    key, f"{key} must be a number, got {describe_config_value(value)}"
+                )
+            if not math.isfinite(value):
+                raise ParameterError(key, f"{key} must be a finite number")
+            return float(value)
+        if not isinstance(value, list):
+            raise ParameterTypeError(
+                key, f"{key} must be an array of numbers, got {describe_config_value(value)}"
+            )
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                raise ParameterTypeError(
+                    key, f"{key} must be an array of numbers, found {describe_config_value(item)}"
+                )
+            if not math.isfinite(item):
+                raise ParameterError(key, f"{key} must contain only finite numbers")
+        return tuple(float(v) for v in value)
 
     @classmethod
     def from_config(cls, values: Mapping[str, Any]) -> Robot:
@@ -198,12 +255,24 @@ class Robot(abc.ABC):
         for name, leaf in self.parameters().items():
             value = np.asarray(leaf, dtype=float)
             values[name] = value if value.ndim else float(value)
-        return type(self)(**values)
+        return type(self)(**(self.structure() | values))
 
     @abc.abstractmethod
     def describe(self, symbols: Mapping[str, str]) -> str:
         """One line naming the robot and its parameters, with the symbols in ``symbols``
         (``"Phi"``, ``"rho"``, ``"delta"``, ... to ASCII or mathtext)."""
+
+
+def describe_config_value(value: Any) -> str:
+    """What kind of TOML value ``value`` is, for messages (``"a string"``, ``"an array"``)."""
+    if isinstance(value, bool):
+        return "a boolean"
+    names = ((int, "an integer"), (float, "a float"), (str, "a string"), (list, "an array"),
+             (dict, "a table"))  # fmt: skip
+    for kind, name in names:
+        if isinstance(value, kind):
+            return name
+    return f"a {type(value).__name__}"
 
 
 def physical_radii(robot: Robot) -> jax.Array:

@@ -223,8 +223,8 @@ class LinearRobot(Robot):
         return formula
 
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
-        """The drift of the phase problem at ``theta = pi/2`` (three spheres); no other optimum
-        is known in closed form."""
+        """The drift of the phase problem at ``theta = pi/2`` (three spheres) in closed form;
+        any other problem from the curvature of the connection (the base class's)."""
         if self.sphere_count == 3 and problem.stroke == "phase" and problem.objective == "drift":
             value = analytic.linear_drift(
                 self.radii, float(self.delta), float(problem.eps), harmonic_stroke(np.pi / 2),
@@ -238,7 +238,7 @@ class LinearRobot(Robot):
                     "at theta = pi/2"
                 )
             return {"value": float(value), "formula": formula, "theta": float(np.pi / 2)}
-        return None
+        return super().small_amplitude_optimum(problem)
 
     # ---- configs --------------------------------------------------------------------------
 
