@@ -244,3 +244,23 @@ def test_problem_optimum_is_none_where_no_certificate_applies():
 def test_direction_is_checked():
     with pytest.raises(ParameterError, match="direction"):
         small_amplitude.best_at_power(TURNING, 1.0, direction="z")
+
+
+def test_curvature_map_is_the_curvature_over_the_grid(tmp_path):
+    """At q0 the map is the curvature; elsewhere it is the curvature of the robot whose rest
+    shape is that point (a V-robot with a different Phi: F depends on q only through it)."""
+    robot = vswim.VRobot(np.pi / 2, 0.27, 0.01)
+    grid_l, grid_phi = np.array([0.9, 1.0]), np.array([1.2, np.pi / 2])
+    values = small_amplitude.curvature_map(robot, (0, 1), (grid_l, grid_phi), hydro="rpy")
+    f0 = np.asarray(small_amplitude.curvature(robot, "rpy"))
+    assert values[1, 1] == pytest.approx(f0[0, 0, 1], rel=1e-12)
+    other = np.asarray(small_amplitude.curvature(vswim.VRobot(1.2, 0.27, 0.01), "rpy"))
+    assert values[0, 1] == pytest.approx(other[0, 0, 1], rel=1e-10)
+    from vswim.app.plots import plot_curvature_map
+
+    best = small_amplitude.best_at_power(robot, 1e-3, hydro="rpy", eps=0.2)
+    path = plot_curvature_map(
+        robot, "rpy", vswim.harmonic_stroke(np.pi / 2), 0.2, tmp_path / "c.png",
+        optimum=best.stroke,
+    )  # fmt: skip
+    assert path.stat().st_size > 10_000

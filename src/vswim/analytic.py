@@ -5,6 +5,10 @@ docs/model.md §1. The paper's formulas hold for its printed coupling (model ``p
 Oseen coupling is half as strong, so at leading order the ``oseen`` and ``rpy`` drifts are half
 of these (``coupling(hydro)``). Powers are zeroth order in ``delta`` and so the same for every
 model.
+
+The same method for any robot and model, computed from the exact solve rather than from closed
+forms (connection, curvature, power metric, eigenvalue certificates), is
+:mod:`vswim.small_amplitude`; its functions are re-exported here.
 """
 
 from __future__ import annotations
@@ -17,24 +21,48 @@ from jax.typing import ArrayLike
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
 from vswim.hydro import ModelLike
+from vswim.small_amplitude import (
+    best_at_power,
+    best_efficiency_at_amplitude,
+    connection,
+    curvature,
+    curvature_map,
+    loop_areas,
+    mean_power,
+    net_motion,
+    power_metric,
+    problem_optimum,
+    small_amplitude_drift,
+)
 from vswim.stroke import FourierStroke
 
 __all__ = [
     "PAPER_AMPLITUDE",
     "RHO_MAX_DRIFT",
     "U",
+    "best_at_power",
+    "best_efficiency_at_amplitude",
     "best_phase_efficiency",
     "best_split_efficiency",
+    "connection",
     "coupling",
+    "curvature",
+    "curvature_map",
     "drift",
     "harmonic_drift",
     "harmonic_efficiency",
     "harmonic_power",
     "linear_drift",
+    "loop_areas",
     "max_drift_at_power",
+    "mean_power",
+    "net_motion",
     "power",
+    "power_metric",
     "printed_efficiency",
+    "problem_optimum",
     "shape_correlation",
+    "small_amplitude_drift",
 ]
 
 #: ``rho`` maximising ``U(pi/2, rho) = 3 rho (4 + rho) / (2 (1 + 2 rho)^3)``: the root of

@@ -66,6 +66,7 @@ __all__ = [
     "best_efficiency_at_amplitude",
     "connection",
     "curvature",
+    "curvature_map",
     "loop_areas",
     "mean_power",
     "net_motion",
@@ -470,3 +471,35 @@ def problem_optimum(problem: Any, robot: Robot) -> dict[str, Any] | None:
         "E = (sum R) V^2 / P at the best theta (d cos^2 + 2 c cos + d = 0)",
         theta=theta,
     )
+
+
+def curvature_map(
+    robot: Robot,
+    pair: tuple[int, int],
+    values: tuple[Any, Any],
+    *,
+    direction: str | Any = "x",
+    hydro: ModelLike = "paper",
+    bracket: bool = True,
+) -> np.ndarray:
+    """The curvature ``c . F_jk(q)`` of the motion along ``direction`` over a grid of the shape
+    coordinates ``(q_j, q_k) = pair``, the others held at ``q0``: what geometric-mechanics gait
+    tools draw, the motion per unit of loop area near each shape (a small loop around ``q``
+    moves the robot by ``eps^2 c . F_jk(q)`` times its signed area ``oint q~_j dq~_k``).
+
+    Args:
+        pair: the two shape coordinates, by index.
+        values: the grid values of ``q_j`` and ``q_k`` (1-D arrays, units of the coordinates).
+    Returns:
+        ``(len(values[1]), len(values[0]))``: row ``b``, column ``a`` at ``q_j = values[0][a]``,
+        ``q_k = values[1][b]``.
+    """
+    j, k = pair
+    c = np.asarray(DIRECTIONS[direction] if isinstance(direction, str) else direction, float)
+    model = hydro_models.get(hydro)
+    qj, qk = np.meshgrid(np.asarray(values[0], float), np.asarray(values[1], float))
+    q = np.tile(np.asarray(robot.reference_shape(), dtype=float), (qj.size, 1))
+    q[:, j], q[:, k] = qj.ravel(), qk.ravel()
+    exterior, bracket_term = jax.vmap(lambda x: _curvature_parts(robot, model, x))(jnp.asarray(q))
+    f = -exterior + bracket_term if bracket else -exterior
+    return np.einsum("c,nc->n", c, np.asarray(f)[:, :, j, k]).reshape(qj.shape)

@@ -18,7 +18,7 @@ import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import matplotlib as mpl
 import numpy as np
@@ -32,14 +32,17 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
 from vswim.robots import Robot
+from vswim.stroke import FourierStroke
 from vswim.trajectory import Trajectory
 
 __all__ = [
     "CONVERGENCE",
+    "CURVATURE",
     "FIGURES",
     "TRAJECTORY",
     "SweepMark",
     "plot_convergence",
+    "plot_curvature_map",
     "plot_snapshots",
     "plot_stroke_loop",
     "plot_sweep_line",
@@ -752,4 +755,77 @@ def plot_sweep_scatter(
     if marks:
         fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
     _title(fig, title, subtitle)
+    return _save(fig, path)
+
+
+CURVATURE = "curvature.png"
+
+
+def plot_curvature_map(
+    robot: Robot,
+    hydro: Any,
+    stroke: FourierStroke,
+    eps: float,
+    path: str | os.PathLike[str],
+    *,
+    direction: str = "x",
+    optimum: FourierStroke | None = None,
+    title: str | None = None,
+) -> Path:
+    """The constraint-curvature map over the pair of shape coordinates where ``stroke``'s loop
+    moves the robot most, with the loop (and the small-amplitude ``optimum``, if given) drawn
+    on it; the colour is ``c . F_jk(q)`` (:func:`vswim.small_amplitude.curvature_map`), so a
+    loop run anticlockwise over red moves the robot along ``+c``."""
+    from vswim import small_amplitude
+
+    f0 = np.asarray(small_amplitude.curvature(robot, hydro))
+    c = np.asarray(small_amplitude.DIRECTIONS[direction])
+    areas = np.asarray(small_amplitude.loop_areas(optimum if optimum is not None else stroke))
+    weight = np.abs(np.einsum("c,cjk->jk", c, f0) * areas)
+    j, k = np.unravel_index(int(np.argmax(np.triu(weight, 1))), weight.shape)
+    q0 = np.asarray(robot.reference_shape(), dtype=float)
+    tau = np.linspace(0.0, 2.0 * np.pi, 257)
+
+    def loop(s: FourierStroke) -> np.ndarray:
+        modes = np.arange(1, s.modes + 1)
+        arg = np.outer(tau, modes)
+        return q0 + eps * (np.cos(arg) @ np.asarray(s.cos).T + np.sin(arg) @ np.asarray(s.sin).T)
+
+    loops = [loop(stroke)] + ([loop(optimum)] if optimum is not None else [])
+    span = 1.6 * max(float(np.max(np.abs(x[:, [j, k]] - q0[[j, k]]))) for x in loops)
+    span = max(span, 1e-3)
+    grid_j = np.linspace(q0[j] - span, q0[j] + span, 41)
+    grid_k = np.linspace(q0[k] - span, q0[k] + span, 41)
+    values = small_amplitude.curvature_map(
+        robot, (int(j), int(k)), (grid_j, grid_k), direction=direction, hydro=hydro
+    )
+    fig = _new_figure(6.4, 5.4)
+    ax = fig.add_subplot(1, 1, 1)
+    limit = float(np.max(np.abs(values))) or 1.0
+    mesh = ax.pcolormesh(
+        grid_j, grid_k, values, cmap="RdBu_r", vmin=-limit, vmax=limit, shading="gouraud"
+    )
+    what = {"x": "motion along $x$", "y": "motion along $y$", "rotation": "rotation"}[direction]
+    unit = "rad" if direction == "rotation" else "$L$"
+    fig.colorbar(mesh, ax=ax, label=f"curvature $F_{{jk}}$ of the {what} [{unit} per unit area]")
+    labels = robot.shape_labels
+    ax.plot(*loops[0][:, [j, k]].T, color="black", lw=1.8, label="stroke")
+    ax.annotate(
+        "", xy=loops[0][8, [j, k]], xytext=loops[0][0, [j, k]],
+        arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5},
+    )  # fmt: skip
+    if optimum is not None:
+        ax.plot(*loops[1][:, [j, k]].T, color="tab:green", lw=1.4, ls="--",
+                label="small-amplitude optimum")  # fmt: skip
+    ax.plot(q0[j], q0[k], "k+", ms=10)
+    ax.set_xlabel(f"{labels[j]} [{robot.shape_units[j]}]")
+    ax.set_ylabel(f"{labels[k]} [{robot.shape_units[k]}]")
+    ax.set_aspect("equal", adjustable="box")
+    ax.legend(loc="upper right", fontsize=9)
+    _title(
+        fig,
+        title or f"Constraint curvature of the {what} over ({labels[j]}, {labels[k]})",
+        f"{robot.title}, {getattr(hydro, 'name', hydro)} model; other coordinates at rest; "
+        "anticlockwise over red moves +",
+    )
     return _save(fig, path)
