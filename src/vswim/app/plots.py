@@ -811,7 +811,7 @@ def plot_curvature_map(
     labels = robot.shape_labels
     ax.plot(*loops[0][:, [j, k]].T, color="black", lw=1.8, label="stroke")
     ax.annotate(
-        "", xy=loops[0][8, [j, k]], xytext=loops[0][0, [j, k]],
+        "", xy=tuple(loops[0][8, [j, k]]), xytext=tuple(loops[0][0, [j, k]]),
         arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.5},
     )  # fmt: skip
     if optimum is not None:
