@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import vswim
 import vswim.optimise as optimise_module
 from _cli import run_cli
 from _results import resimulate
@@ -40,6 +41,10 @@ VARIANTS: dict[str, list[str]] = {
     "finite_amplitude.toml": ["--steps", "12", "--starts", "2", "--no-figures"],
     "default.toml": ["--steps", "20", "--starts", "2"],
     "linear_four_spheres.toml": ["--steps", "3", "--starts", "2", "--no-figures"],
+    "circle_swimmer.toml": ["--no-figures"],
+    "steer_turn.toml": ["--starts", "1", "--no-figures"],
+    "steer_pose.toml": ["--starts", "1", "--no-figures"],
+    "four_sphere_turn.toml": ["--steps", "3", "--starts", "2", "--no-figures"],
 }
 
 
@@ -96,11 +101,32 @@ def test_reported_values_are_those_of_simulate(run, name):
     assert float(again.power) == result["power"]
     assert float(again.efficiency) == result["efficiency"]
     kind = result["objective"]["kind"]
-    assert result["value"] == result["efficiency" if kind == "efficiency" else "drift"]
-    assert result["scaled_value"] == result["value"] / result["objective"]["scale"]
+    options = result["objective"].get("options", {})
     eps, delta = result["eps"], r["delta"]
-    unit = eps**2 * delta * (delta if kind == "efficiency" else 1.0)
+    # each objective's value and natural unit, written out here (docs/model.md §4, §8)
+    if kind == "rotation":
+        assert result["value"] == options["sign"] * float(again.rotation) == result["rotation"]
+        unit = eps**2
+    elif kind == "pose":  # the pose error after M periods, the poses composed step by step
+        end = np.asarray(vswim.trajectory(again, options["periods"]).poses[-1])
+        error = np.linalg.norm(end - np.array(options["target"]))
+        assert result["value"] == pytest.approx(error, rel=1e-6, abs=1e-12)
+        unit = options["periods"] * eps**2 * delta
+    else:
+        assert result["value"] == result["efficiency" if kind == "efficiency" else "drift"]
+        unit = eps**2 * delta * (delta if kind == "efficiency" else 1.0)
+    assert result["scaled_value"] == result["value"] / result["objective"]["scale"]
     assert result["objective"]["scale"] == pytest.approx(unit, rel=1e-15)
+    # the lab-frame motion of one period, every run
+    assert result["rotation"] == float(again.rotation) == result["rotation_per_period"]
+    assert result["displacement"] == np.asarray(again.displacement).tolist()
+    assert result["angular_velocity"] == pytest.approx(result["rotation"] / (2 * np.pi))
+    radius = result["circle_radius"]
+    if radius is None:  # a straight swimmer
+        assert abs(result["rotation"]) < 1e-12 * float(np.max(np.abs(again.body_velocity)))
+    else:
+        chord = np.hypot(*result["displacement"])
+        assert radius == pytest.approx(chord / (2 * abs(np.sin(result["rotation"] / 2))))
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
@@ -170,6 +196,50 @@ def test_default_run_writes_the_figures(run):
     assert result["stroke"]["family"] == "harmonic" and "beta" in result["stroke"]
     assert result["robot"]["optimised"] == ["rho"]
     assert "wrote" in stdout
+
+
+def test_four_sphere_tree_from_a_config_swims_and_turns(run):
+    """configs/four_sphere_turn.toml describes its robot only by data ([robot] kind = "tree")."""
+    status, _, _, result = run("four_sphere_turn.toml")
+    assert status == 0 and result["robot"]["kind"] == "tree"
+    assert result["robot"]["arms"] == [[0, 1], [1, 2], [1, 3]]
+    assert result["stroke"]["shape_names"] == ["l1", "phi2", "phi3"]
+    assert result["drift"] > 0  # the drift was maximised from a stroke that swims backwards
+    assert abs(result["rotation_per_period"]) > 1e-3
+    assert np.hypot(*result["displacement_per_period"]) > 1e-3
+
+
+def test_circle_swimmer_turns_fastest_at_a_quarter_period_lag(run):
+    """configs/circle_swimmer.toml: the loop in (l1, l2) is largest at theta = pi/2 (its
+    [expect]); equal spheres make the body-frame <U_x> vanish while the lab-frame motion is a
+    circle of a couple of arm lengths, counter-clockwise."""
+    _, _, stdout, result = run("circle_swimmer.toml")
+    assert result["stroke"]["family"] == "phase"
+    assert result["stroke"]["sin"][2:] == [[0.0], [0.0]]  # the angles are held
+    assert result["rotation"] > 0 and result["value"] == result["rotation"]
+    assert abs(result["drift"]) < 1e-12 * np.hypot(*result["displacement"])
+    assert 1.0 < result["circle_radius"] < 4.0
+    assert "circle      radius" in stdout
+
+
+def test_steer_turn_improves_on_its_start_at_the_same_power(run):
+    _, _, _, result = run("steer_turn.toml")
+    history = result["history"]
+    start, final = history["scaled_value_per_start"][0][0], history["best_scaled_value"][-1]
+    assert final > 10 * start > 0  # from the circle swimmer's stroke: angles free turn faster
+    assert result["power"] == pytest.approx(result["objective"]["budget_value"], rel=1e-10)
+    amplitudes = np.hypot(result["stroke"]["cos"], result["stroke"]["sin"])
+    assert np.max(amplitudes[:, 1]) < 0.05 * np.max(amplitudes[:, 0])  # one harmonic
+
+
+def test_steer_pose_reaches_its_target(run):
+    _, _, stdout, result = run("steer_pose.toml")
+    options, reached = result["objective"]["options"], result["objective"]["reached"]
+    end = np.asarray(vswim.trajectory(resimulate(result), options["periods"]).poses[-1])
+    np.testing.assert_allclose(end, options["target"], atol=1e-9)
+    np.testing.assert_allclose(reached["pose"], end, atol=1e-12)
+    assert reached["error"] == result["value"] < 1e-9
+    assert "reached     pose = [" in stdout
 
 
 def test_same_config_and_seed_give_identical_files(run, tmp_path):

@@ -90,7 +90,8 @@ FLOAT, INT, STR, BOOL, FLOATS, PAIR, MATRIX, STRINGS, PATH = (
 SCHEMA: dict[str, dict[str, str]] = {
     "robot": {
         "kind": STR, "Phi": FLOAT, "rho": FLOAT, "delta": FLOAT, "radii": FLOATS,
-        "rest_lengths": FLOATS,
+        "rest_lengths": FLOATS, "arms": MATRIX, "rest_angles": FLOATS, "clockwise": FLOATS,
+        "driven": STRINGS,
     },
     "stroke": {
         "eps": FLOAT, "modes": INT, "initial": STR, "theta": FLOAT, "theta1": FLOAT,
@@ -100,6 +101,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "objective": {
         "kind": STR, "stroke": STR, "budget": STR, "amplitude": FLOAT, "power": FLOAT,
         "geometry": STRINGS, "Phi_bounds": PAIR, "rho_bounds": PAIR, "min_clearance": FLOAT,
+        "sign": FLOAT, "target": FLOATS, "periods": INT, "radius": FLOAT,
     },
     "optimiser": {
         "name": STR, "learning_rate": FLOAT, "memory": INT, "steps": INT, "tolerance": FLOAT,

@@ -20,8 +20,9 @@ from vswim.dynamics import simulate as simulate
 from vswim.hydro import MODELS as MODELS
 from vswim.robots import LinearRobot as LinearRobot
 from vswim.robots import Robot as Robot
+from vswim.robots import SteeringVRobot as SteeringVRobot
+from vswim.robots import TreeRobot as TreeRobot
 from vswim.robots import VRobot as VRobot
-from vswim.robots.steering_v import SteeringVRobot as SteeringVRobot
 from vswim.stroke import FourierStroke as FourierStroke
 from vswim.stroke import harmonic_stroke as harmonic_stroke
 from vswim.trajectory import Trajectory as Trajectory

@@ -60,7 +60,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DIRECTIONS",
-    "QUANTITY_DIRECTIONS",
     "OptimalStroke",
     "best_at_power",
     "best_efficiency_at_amplitude",
@@ -303,6 +302,7 @@ def _outcome(
     )
 
 
+@needs_x64
 def best_at_power(
     robot: Robot,
     power: float,
@@ -327,6 +327,7 @@ def best_at_power(
     return _outcome(robot, h, g, z, eps, sigma, 0.0)
 
 
+@needs_x64
 def best_efficiency_at_amplitude(
     robot: Robot,
     amplitude: float,
@@ -373,15 +374,6 @@ def best_efficiency_at_amplitude(
     return at(0.5 * (lo + hi))[1]
 
 
-#: The se(2) direction of the period mean each objective quantity is made of, and whether it is
-#: the lab-frame net motion (with the Lie bracket) or a body-frame mean (without).
-QUANTITY_DIRECTIONS: dict[str, tuple[str, bool]] = {
-    "drift": ("x", False),
-    "efficiency": ("x", False),
-    "rotation": ("rotation", True),
-}
-
-
 def _phase_family(h: np.ndarray, g: np.ndarray) -> tuple[float, float, float]:
     """For two shape coordinates and the paper's stroke ``q~_1 = cos(tau)``,
     ``q~_2 = cos(tau - theta)`` (``z = (1, e^{-i theta})``): ``z^H H z = 2 w sin(theta)`` and
@@ -389,6 +381,7 @@ def _phase_family(h: np.ndarray, g: np.ndarray) -> tuple[float, float, float]:
     return float(np.real(-1j * h[0, 1])), float(np.real(g[0, 0] + g[1, 1])), float(2 * g[0, 1])
 
 
+@needs_x64
 def problem_optimum(problem: Any, robot: Robot) -> dict[str, Any] | None:
     """The small-amplitude optimum of an optimisation problem (:class:`vswim.objectives.
     Problem`) at ``robot``'s geometry, from the curvature and power metric: a certificate no
@@ -401,9 +394,9 @@ def problem_optimum(problem: Any, robot: Robot) -> dict[str, Any] | None:
     optimal stroke's coefficients (``"stroke_cos"``, ``"stroke_sin"``).
     """
     kind = problem.kind
-    if kind.quantity not in QUANTITY_DIRECTIONS:
+    if kind.direction is None:
         return None
-    direction, bracket = QUANTITY_DIRECTIONS[kind.quantity]
+    direction, bracket = kind.direction, kind.lab_frame
     eps, hydro = float(problem.eps), problem.hydro
     budget = float(problem.budget_value)
     efficiency = kind.quantity == "efficiency"
@@ -473,6 +466,7 @@ def problem_optimum(problem: Any, robot: Robot) -> dict[str, Any] | None:
     )
 
 
+@needs_x64
 def curvature_map(
     robot: Robot,
     pair: tuple[int, int],

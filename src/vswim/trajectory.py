@@ -14,6 +14,15 @@ A robot that turns (``dalpha != 0``) has its period-end poses on the circle of t
 of ``g_1``: centre ``c = (1 - e^{i dalpha})^{-1} d`` (in complex notation) and radius
 ``|c| = |d| / (2 |sin(dalpha / 2)|)``. Units: lengths in ``L``, angles in radians, time in
 ``1/omega`` (one period is ``2 pi``).
+
+A straight swimmer's rotation is zero only to rounding (``1e-17`` rad for a mirror-symmetric
+steering V), which would put it on a circle of radius ``1e16 L``. So a period counts as turning
+(:func:`turns`) only when ``|dalpha| > STRAIGHT_TOLERANCE * 2 pi max_j |w_j|``, ``w_j`` the
+sampled body velocities ``(U_x, U_y, Omega)`` (units ``L omega``, ``omega``): the rounding of
+a period mean of ``Omega`` is a few ``1e-16`` of the largest velocity it is solved with, and
+a real rotation of a stroke of amplitude ``eps`` is of order ``eps^2 delta``, far above
+``1e-12 eps`` for any ``eps delta`` that float64 resolves (``>= 1e-10``). A straight swimmer
+has no circle: centre ``nan``, radius ``inf`` (result.json: ``null``).
 """
 
 from __future__ import annotations
@@ -28,7 +37,10 @@ import numpy as np
 from vswim._checks import ParameterError, ParameterTypeError
 from vswim.dynamics import SwimResult
 
-__all__ = ["Trajectory", "trajectory"]
+__all__ = ["STRAIGHT_TOLERANCE", "Trajectory", "circle_radius", "pose_after", "trajectory", "turns"]
+
+#: A period turns when ``|dalpha| > STRAIGHT_TOLERANCE * 2 pi max_j |w_j|`` (module docstring).
+STRAIGHT_TOLERANCE = 1e-12
 
 
 class Trajectory(NamedTuple):
@@ -47,7 +59,7 @@ class Trajectory(NamedTuple):
         displacement: ``d``, the displacement of the body origin per period in the lab frame
             aligned with the body frame at the start of the period, ``(2,)``.
         centre: the centre of the circle the period-end positions lie on, ``(2,)``; ``nan``
-            for a robot that does not turn (``dalpha = 0``).
+            for a robot that does not turn (:func:`turns` false: ``dalpha`` zero to rounding).
         radius: that circle's radius ``|d| / (2 |sin(dalpha / 2)|)`` in ``L``; ``inf`` for a
             robot that does not turn (a straight swimmer).
     """
@@ -71,6 +83,45 @@ def _planar(z: jax.Array) -> jax.Array:
     return jnp.stack([jnp.real(z), jnp.imag(z)], axis=-1)
 
 
+def _turns(rotation: jax.Array, body_velocity: jax.Array) -> jax.Array:
+    scale = 2.0 * np.pi * jnp.max(jnp.abs(body_velocity))
+    return jnp.abs(rotation) > STRAIGHT_TOLERANCE * scale
+
+
+def turns(result: SwimResult) -> jax.Array:
+    """Whether the period turns the robot: ``|dalpha| > STRAIGHT_TOLERANCE * 2 pi max |w|``
+    (the module docstring says why a tolerance); traceable."""
+    return _turns(jnp.asarray(result.rotation), jnp.asarray(result.body_velocity))
+
+
+def _radius(dalpha: jax.Array, d: jax.Array, turning: jax.Array) -> jax.Array:
+    half = 0.5 * jnp.where(turning, dalpha, 1.0)
+    return jnp.where(turning, jnp.abs(d) / (2.0 * jnp.abs(jnp.sin(half))), jnp.inf)
+
+
+def circle_radius(result: SwimResult) -> jax.Array:
+    """The radius ``|d| / (2 |sin(dalpha / 2)|)`` (units of ``L``) of the circle a robot
+    repeating ``result``'s period swims on; ``inf`` where it does not turn (:func:`turns`).
+    Traceable."""
+    d = _complex(jnp.asarray(result.displacement))
+    return _radius(jnp.asarray(result.rotation), d, turns(result))
+
+
+def pose_after(rotation: jax.Array, displacement: jax.Array, periods: int) -> jax.Array:
+    """The pose ``(x, y, alpha)`` after ``periods`` periods of rotation ``dalpha`` and
+    displacement ``d`` each: ``g_1^M`` in closed form, ``alpha_M = M dalpha`` (unwrapped) and
+    ``p_M = d sum_{k<M} e^{i k dalpha} = d e^{i (M-1) dalpha / 2} sin(M dalpha / 2) /
+    sin(dalpha / 2)``, written with ``sinc`` so that it is smooth through ``dalpha = 0``
+    (``p_M = M d``). Traceable and differentiable; ``periods`` is a Python integer."""
+    dalpha = jnp.asarray(rotation)
+    d = _complex(jnp.asarray(displacement))
+    m = float(periods)
+    # sin(M a / 2) / sin(a / 2) = M sinc(M a / 2 pi) / sinc(a / 2 pi)
+    ratio = m * jnp.sinc(m * dalpha / (2.0 * np.pi)) / jnp.sinc(dalpha / (2.0 * np.pi))
+    p = d * jnp.exp(0.5j * (m - 1.0) * dalpha) * ratio
+    return jnp.stack([jnp.real(p), jnp.imag(p), m * dalpha])
+
+
 def _trajectory(result: SwimResult, periods: int) -> Trajectory:
     dalpha = jnp.asarray(result.rotation)
     d = _complex(jnp.asarray(result.displacement))
@@ -91,12 +142,10 @@ def _trajectory(result: SwimResult, periods: int) -> Trajectory:
     heading = (alpha[:-1, None] + jnp.asarray(result.heading)[None, :]).reshape(-1)
     tau = (2.0 * np.pi * k[:-1, None] + jnp.asarray(result.tau)[None, :]).reshape(-1)
 
-    turns = dalpha != 0
-    one_minus = jnp.where(turns, -jnp.expm1(1j * dalpha), 1.0)
-    centre = jnp.where(turns, d / one_minus, jnp.nan * (1 + 1j))
-    radius = jnp.where(
-        turns, jnp.abs(d) / (2.0 * jnp.abs(jnp.sin(0.5 * jnp.where(turns, dalpha, 1.0)))), jnp.inf
-    )
+    turning = _turns(dalpha, jnp.asarray(result.body_velocity))
+    one_minus = jnp.where(turning, -jnp.expm1(1j * dalpha), 1.0)
+    centre = jnp.where(turning, d / one_minus, jnp.nan * (1 + 1j))
+    radius = _radius(dalpha, d, turning)
     return Trajectory(
         poses=poses,
         tau=tau,

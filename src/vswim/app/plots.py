@@ -33,7 +33,7 @@ from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke
-from vswim.trajectory import Trajectory
+from vswim.trajectory import Trajectory, turns
 
 __all__ = [
     "CONVERGENCE",
@@ -128,7 +128,7 @@ def plot_stroke_loop(
     result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
 ) -> Path:
     """The loop the stroke draws in shape space, ``(l, phi)`` or ``(l1, l2)`` (the first two
-    shape coordinates of a robot with more).
+    shape coordinates of a robot with more; the title then says whether the others move).
 
     Arrows show the direction of travel (increasing ``t``), a dot the shape at ``t = 0`` and a
     cross the mean shape ``q0``. The title gives the signed area ``A = ∮ q_1 dq_2``
@@ -165,9 +165,16 @@ def plot_stroke_loop(
         ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", ncol=3, fontsize=9)
+    where = "in shape space"
+    others = np.asarray(result.shape)[:, 2:]
+    if others.shape[1]:  # a robot of more than two shape coordinates: say what is not drawn
+        rest = ", ".join(robot.shape_labels[2:])
+        moving = bool(np.any(np.ptp(others, axis=0) > 1e-12))
+        verb = ("moves too", "is held") if others.shape[1] == 1 else ("move too", "are held")
+        where = f"projected on ({s1}, {s2}); {rest} {verb[0] if moving else verb[1]}"
     _title(
         fig,
-        f"Stroke loop in shape space ({sense}, arrows: direction of time)\n"
+        f"Stroke loop {where} ({sense}, arrows: direction of time)\n"
         rf"signed area $\oint$ {s1} d{s2} = {area:.3g} {area_unit}",
         subtitle,
     )
@@ -210,15 +217,23 @@ def plot_time_series(
     ax_u, ax_p = axes[-2], axes[-1]
     amplitude = float(np.max(np.abs(ux)))
     ax_u.plot(t, ux, color="tab:purple", lw=1.6, label=r"$U_x(t)$")
-    ax_u.axhline(
-        drift,
-        color="black",
-        ls="--",
-        lw=1.2,
-        label=rf"drift $V = \langle U_x \rangle$ = {drift:.3g} $L\omega$"
-        f" ({100 * abs(drift) / amplitude:.2g}% of max $|U_x|$)",
-    )
-    ax_u.set_ylabel(r"$U_x$ [$L\omega$]")
+    if bool(turns(result)):
+        # a robot that turns: its body-frame mean <U_x> is not a lab-frame drift
+        w = np.asarray(result.body_velocity)
+        ax_u.plot(t, _closed(w[:, 1]), color="tab:cyan", lw=1.2, label=r"$U_y(t)$")
+        ax_u.plot(t, _closed(w[:, 2]), color="tab:gray", lw=1.2, label=r"$\Omega(t)$ [$\omega$]")
+        mean_label = (
+            rf"body-frame $\langle U_x \rangle$ = {drift:.3g} $L\omega$, not a drift: it turns "
+            rf"by $\Delta\alpha$ = {float(result.rotation):.3g} rad per period"
+        )
+        ax_u.set_ylabel(r"body velocity [$L\omega$]")
+    else:
+        mean_label = (
+            rf"drift $V = \langle U_x \rangle$ = {drift:.3g} $L\omega$"
+            f" ({100 * abs(drift) / amplitude:.2g}% of max $|U_x|$)"
+        )
+        ax_u.set_ylabel(r"$U_x$ [$L\omega$]")
+    ax_u.axhline(drift, color="black", ls="--", lw=1.2, label=mean_label)
     ax_u.legend(loc="best", fontsize=9)
 
     ax_p.plot(t, power, color="tab:red", lw=1.6, label=r"$P(t)$")
@@ -342,10 +357,18 @@ def plot_snapshots(
         )
     else:
         comparison = f"{ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$"
+    if bool(turns(result)):  # the net motion is d and a turn, not 2 pi V
+        net_text = (
+            rf"net displacement per period $|d|$ = {net:.3g} $L$ and rotation "
+            rf"$\Delta\alpha$ = {float(result.rotation):.3g} rad"
+        )
+        comparison = comparison.replace("the drift is", "they are")
+    else:
+        net_text = rf"net displacement per period $2\pi V$ = {net:.3g} $L$"
     _title(
         fig,
         f"Robot over one period in the lab frame ({snapshots} snapshots, spheres to scale)\n"
-        rf"net displacement per period $2\pi V$ = {net:.3g} $L$, {comparison}",
+        f"{net_text}, {comparison}",
         subtitle,
     )
     return _save(fig, path)
@@ -368,6 +391,11 @@ def write_figures(
     ]
 
 
+#: A trajectory's circle is drawn whole up to this many times the extent of the path drawn;
+#: a larger one only along the path.
+_WHOLE_CIRCLE = 10.0
+
+
 def plot_trajectory(
     traj: Trajectory, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
 ) -> Path:
@@ -376,7 +404,9 @@ def plot_trajectory(
     The path of the body origin (sphere 0) is a black line; the robot is drawn, spheres to
     scale (``a_nu = (2 delta / 3) R_nu``, units of ``L``), at the start of every period,
     coloured by period; the period-end positions of the origin are dots, and for a robot that
-    turns the circle they lie on (radius ``|d| / (2 |sin(dalpha / 2)|)``) is dashed.
+    turns (:func:`vswim.trajectory.turns`) the circle they lie on (radius
+    ``|d| / (2 |sin(dalpha / 2)|)``) is dashed: whole, with its centre, when it is at most
+    ten times the size of the path drawn, else only its arc along the path.
     """
     poses = np.asarray(traj.poses)
     positions = np.asarray(traj.positions)
@@ -392,16 +422,27 @@ def plot_trajectory(
     ax.plot(origin[:, 0], origin[:, 1], color="black", lw=0.8, label="path of sphere 0")
     ax.plot(poses[:, 0], poses[:, 1], "o", color="tab:red", ms=4, label="end of each period")
     radius = float(traj.radius)
+    extent = max(float(np.max(np.ptp(positions.reshape(-1, 2), axis=0))), 1e-300)
     if np.isfinite(radius):
         centre = np.asarray(traj.centre)
-        angle = np.linspace(0.0, 2.0 * np.pi, 400)
-        circle = centre[:, None] + radius * np.stack([np.cos(angle), np.sin(angle)])
         label = f"circle, radius {radius:.3g} $L$"
+        if radius <= _WHOLE_CIRCLE * extent:
+            angle = np.linspace(0.0, 2.0 * np.pi, 400)
+        else:
+            # a circle far larger than the path: only its arc along the path, so that the
+            # view stays on the robot (its centre lies off the figure)
+            start = float(np.angle(complex(*(poses[0, :2] - centre))))
+            turned = float(traj.rotation) * periods
+            margin = 0.25 * abs(turned) + extent / radius
+            angle = start + np.linspace(min(0.0, turned) - margin, max(0.0, turned) + margin, 400)
+            label += ", its arc (centre off the figure)"
+        circle = centre[:, None] + radius * np.stack([np.cos(angle), np.sin(angle)])
         ax.plot(*circle, ls="--", color="tab:blue", lw=1.0, label=label)
-        ax.plot(*centre, "+", color="tab:blue", ms=10)
+        if radius <= _WHOLE_CIRCLE * extent:
+            ax.plot(*centre, "+", color="tab:blue", ms=10)
         motion = rf"radius {radius:.3g} $L$"
     else:
-        motion = "straight (no rotation)"
+        motion = "straight (no rotation beyond rounding)"
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(r"lab-frame $x$ [$L$]")
     ax.set_ylabel(r"lab-frame $y$ [$L$]")

@@ -24,6 +24,7 @@ from vswim.app.config import Config, build_robot
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.optimise import Failure, OptimisationResult
 from vswim.robots import Robot
+from vswim.trajectory import circle_radius
 
 __all__ = [
     "JSON",
@@ -103,10 +104,22 @@ def period_entry(result: vswim.SwimResult) -> dict[str, Any]:
 
 
 def motion_entry(result: vswim.SwimResult) -> dict[str, Any]:
+    """The lab-frame motion of one period (docs/model.md §5): ``displacement_per_period`` and
+    ``rotation_per_period`` (kept from earlier versions), and the same under the names the
+    objectives and sweeps use, ``rotation`` (rad per period) and ``displacement`` (``[x, y]``
+    per period, ``L``), with the mean angular velocity ``angular_velocity = rotation / 2 pi``
+    (``omega``) and the ``circle_radius`` (``L``) of the circle a robot repeating the period
+    swims on, ``null`` for a straight swimmer (:func:`vswim.trajectory.turns`); and the
+    smallest clearance between sphere surfaces."""
+    rotation, radius = float(result.rotation), float(circle_radius(result))
     return {
         "displacement_per_period": np.asarray(result.displacement).tolist(),
-        "rotation_per_period": float(result.rotation),
+        "rotation_per_period": rotation,
         "min_clearance": float(np.min(np.asarray(result.clearance))),
+        "rotation": rotation,
+        "displacement": np.asarray(result.displacement).tolist(),
+        "angular_velocity": rotation / (2.0 * math.pi),
+        "circle_radius": radius if math.isfinite(radius) else None,
     }
 
 
@@ -358,6 +371,19 @@ def evaluate_payload(
     }
 
 
+def objective_extras(problem: objectives.Problem, result: vswim.SwimResult) -> dict[str, Any]:
+    """For an objective with settings (:attr:`vswim.objectives.kinds.Objective.options`): its
+    ``options`` and what the optimum reaches (``reached``: the pose, the circle's radius, ...);
+    nothing for the others."""
+    objective, settings = problem.kind, problem.settings
+    out: dict[str, Any] = {}
+    if objective.options:
+        out["options"] = {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()}
+    if objective.report is not None:
+        out["reached"] = objective.report(result, settings)
+    return out
+
+
 def run_payload(
     cfg: Config,
     config_file: str,
@@ -375,7 +401,8 @@ def run_payload(
     optimisation history, the small-amplitude reference, the ``[expect]`` checks, units,
     versions and the config with its defaults and ``overrides``."""
     kind = problem.objective
-    value = float(getattr(result, objectives.kinds.get(kind).quantity))
+    objective, settings = problem.kind, problem.settings
+    value = float(objective.value(result, settings))
     scale = float(problem.scale)
     scaled = value / scale
     mode = mode_one(stroke) if problem.stroke in ("phase", "harmonic") else None
@@ -401,6 +428,7 @@ def run_payload(
             "scale_formula": objectives.kinds.get(kind).unit,
             "seed": cfg.stroke.seed,
             "starts": cfg.optimiser.starts,
+            **objective_extras(problem, result),
         },
         "value": value,
         "scaled_value": scaled,

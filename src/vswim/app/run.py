@@ -50,9 +50,11 @@ from vswim.app.config import (
 from vswim.app.io import npz_bytes, remove_stale_temporaries, write_atomic
 from vswim.app.plots import (
     CONVERGENCE,
+    CURVATURE,
     FIGURES,
     TRAJECTORY,
     plot_convergence,
+    plot_curvature_map,
     plot_trajectory,
     write_figures,
 )
@@ -698,7 +700,11 @@ def _write_run(
         result = _simulate(cfg, robot, stroke)
     except (ValueError, FloatingPointError) as err:  # StrokeInfeasibleError is a ValueError
         raise RunError(f"the optimised stroke does not simulate: {err}") from err
-    names = (JSON, NPZ, *((*FIGURES, CONVERGENCE) if figures else ()), checkpoint.NAME)
+    # the curvature map, where a free Fourier stroke moves the robot along one direction
+    direction = problem.kind.direction
+    curvature = figures and direction is not None and problem.stroke == "fourier"
+    drawn = (*FIGURES, CONVERGENCE, *((CURVATURE,) if curvature else ()))
+    names = (JSON, NPZ, *(drawn if figures else ()), checkpoint.NAME)
     overrides = {"steps": request.steps, "starts": request.starts}
     payload = run_payload(cfg, config_file, overrides, problem, robot, stroke, result, opt,
                           origins, names)  # fmt: skip
@@ -723,6 +729,16 @@ def _write_run(
             origins=origins,
             subtitle=subtitle,
         )
+        if curvature and direction is not None:
+            certificate = payload.get("analytic") or {}
+            optimum = (
+                vswim.FourierStroke(cos=certificate["stroke_cos"], sin=certificate["stroke_sin"])
+                if "stroke_cos" in certificate else None
+            )  # fmt: skip
+            plot_curvature_map(
+                robot, problem.hydro, stroke, float(problem.eps), directory / CURVATURE,
+                direction=direction, optimum=optimum,
+            )  # fmt: skip
 
     _write(out, payload, arrays, draw if figures else None)
     return RunResult(cfg, out, names, payload, problem, robot, stroke, result, opt, warnings)

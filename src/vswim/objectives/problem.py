@@ -22,6 +22,18 @@ well posed:
     size, so it needs a bound on the loop: ``"phase"`` and ``"harmonic"`` as above, or
     ``"fourier"`` with ``budget = "amplitude"`` (L2 norm of the coefficients ``= A``) or
     ``budget = "power"`` (then the same problem as maximal drift at fixed power).
+``objective = "rotation"``, ``"pose"``, ``"circle"`` (a robot that turns; docs/model.md §8)
+    Built on the lab-frame rotation ``dalpha`` and displacement ``d`` of one period, not on the
+    body-frame ``<U_x>``: the largest rotation per period in the direction ``sign``, the
+    closest approach to a ``target`` pose after ``periods`` periods, the fastest swimming along
+    a circle of a given ``radius`` (:mod:`vswim.objectives.kinds`; their settings are
+    ``objective_options``). Like the drift they grow ``k``-fold when the loop is run ``k``
+    times per period, so a free Fourier stroke needs ``budget = "power"``; ``"phase"``,
+    ``"harmonic"`` and ``"fixed"`` are well posed as they are.
+
+The ``"phase"`` and ``"harmonic"`` families drive the robot's first two shape coordinates
+(the V-robot's ``l`` and ``phi``; the steering V's arm lengths ``l1`` and ``l2``, its angles
+held) and hold any others at their reference values.
 
 The geometry ``Phi`` and ``rho`` of a V-robot may be optimised too (``geometry``), within boxes
 ``Phi_bounds`` and ``rho_bounds``. Every bound is a smooth reparameterisation of unconstrained
@@ -30,7 +42,8 @@ applies; the power budget is met exactly by rescaling the stroke (Newton's metho
 differentiated implicitly).
 
 Objectives are scaled to order one for the optimiser: ``V / (eps^2 delta)`` and
-``E / (eps^2 delta^2)``, the paper's natural units.
+``E / (eps^2 delta^2)``, the paper's natural units, and the units of the lab-frame objectives
+(:mod:`vswim.objectives.kinds`).
 
 Feasibility (docs/model.md §4: spheres must not overlap, arms stay positive) is part of the
 formulation rather than something an iterate may violate: ``Phi``, ``rho`` and the phase are
@@ -56,7 +69,7 @@ how much.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
@@ -72,6 +85,7 @@ from vswim.hydro import Model, ModelLike
 from vswim.objectives import kinds
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke, harmonic_stroke
+from vswim.trajectory import circle_radius
 
 __all__ = [
     "BUDGETS",
@@ -125,6 +139,10 @@ class Problem:
         min_clearance: the gap ``c`` between sphere surfaces (units of ``L``) below which a
             barrier ``((c - g) / g)^2``, averaged over the samples, is added to the scaled loss;
             0 (the default) adds none (see the module docstring).
+        objective_options: the objective's settings (its
+            :attr:`~vswim.objectives.kinds.Objective.options`: ``sign`` of ``"rotation"``,
+            ``target`` and ``periods`` of ``"pose"``, ``radius`` of ``"circle"``), a mapping or
+            ``(name, value)`` pairs; checked, with the defaults filled in, and kept as pairs.
     """
 
     robot: Robot
@@ -141,6 +159,7 @@ class Problem:
     hydro: Model = "paper"  # type: ignore[assignment]  # a name becomes its Model
     samples: int = static_field(default=64)
     min_clearance: float = static_field(default=0.0)
+    objective_options: tuple[tuple[str, Any], ...] = static_field(default=())
 
     if TYPE_CHECKING:  # the constructor takes real numbers, arrays and model names
 
@@ -160,11 +179,15 @@ class Problem:
             hydro: ModelLike = "paper",
             samples: int = 64,
             min_clearance: float = 0.0,
+            objective_options: Mapping[str, Any] | Sequence[tuple[str, Any]] = (),
         ) -> None: ...
 
     def __post_init__(self) -> None:
         require_x64("vswim.objectives.Problem")
-        kinds.get(self.objective)  # any registered objective, not only those of OBJECTIVES
+        kind = kinds.get(self.objective)  # any registered objective, not only OBJECTIVES
+        options: Any = self.objective_options
+        given = dict(options.items() if isinstance(options, Mapping) else options)
+        object.__setattr__(self, "objective_options", tuple(kind.settle(given).items()))
         _choice("stroke", self.stroke, STROKES)
         object.__setattr__(self, "hydro", hydro_models.get(self.hydro))
         object.__setattr__(self, "geometry", tuple(self.geometry))
@@ -187,20 +210,16 @@ class Problem:
             )
         if self.stroke == "fourier":
             _choice("budget", self.budget, BUDGETS)
-            if self.objective != "efficiency" and self.budget == "amplitude":
+            if not kind.amplitude_budget and self.budget == "amplitude":
+                grows = kind.grows or f"multiplies {kind.symbol} by k"
                 raise ParameterError(
                     "budget",
                     f'objective = "{self.objective}" with a free Fourier stroke under an amplitude '
-                    "budget is ill posed (running the loop k times per period multiplies the drift "
-                    'by k): use budget = "power"',
+                    f"budget is ill posed (running the loop k times per period {grows}): use "
+                    'budget = "power"',
                 )
-            if self.objective == "reverse":
-                raise ParameterError(
-                    "stroke",
-                    'objective = "reverse" with a free Fourier stroke is the forward optimum run '
-                    'backwards: use stroke = "phase", "harmonic" or "fixed" to find geometries '
-                    "that swim backwards with <l~ phi~_tau> > 0",
-                )
+            if kind.fourier_refusal is not None:
+                raise ParameterError("stroke", kind.fourier_refusal)
         elif self.budget is not None:
             raise ParameterError(
                 "budget", f'budget applies only to stroke = "fourier", not "{self.stroke}"'
@@ -240,8 +259,14 @@ class Problem:
     @property
     def scale(self) -> jax.Array:
         """The natural unit of the objective (:meth:`Objective.scale`): ``eps^2 delta``
-        (drift) or ``eps^2 delta^2`` (efficiency)."""
-        return kinds.get(self.objective).scale(self.eps, self.robot.delta)
+        (drift, circle), ``eps^2 delta^2`` (efficiency), ``eps^2`` (rotation) or
+        ``M eps^2 delta`` (pose after ``M`` periods)."""
+        return kinds.get(self.objective).scale(self.eps, self.robot.delta, self.settings)
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The objective's settings (:attr:`objective_options`) as a dict."""
+        return dict(self.objective_options)
 
     @property
     def kind(self) -> kinds.Objective:
@@ -309,6 +334,17 @@ def _unit_fourier(z: jax.Array, modes: int, rows: int = 2) -> FourierStroke:
     return FourierStroke(cos=z[:half].reshape(rows, modes), sin=z[half:].reshape(rows, modes))
 
 
+def _driving_first_two(stroke: FourierStroke, rows: int) -> FourierStroke:
+    """A two-row stroke of the phase and harmonic families for a robot of ``rows`` shape
+    coordinates: the first two driven, the others held (zero rows)."""
+    if rows == 2:
+        return stroke
+    pad = jnp.zeros((rows - 2, stroke.modes))
+    return FourierStroke(
+        cos=jnp.concatenate([stroke.cos, pad]), sin=jnp.concatenate([stroke.sin, pad])
+    )
+
+
 def _scaled(stroke: FourierStroke, s: jax.Array) -> FourierStroke:
     return FourierStroke(cos=s * stroke.cos, sin=s * stroke.sin)
 
@@ -351,20 +387,23 @@ def decode(problem: Problem, params: dict[str, jax.Array]) -> tuple[Robot, Fouri
     """The robot and stroke that unconstrained ``params`` stand for.
 
     ``params`` holds (as applicable): ``"theta"`` with ``theta = pi * sigmoid(theta)``,
-    ``"split"`` with ``beta = (pi/2) * sigmoid(split)``, ``"coefficients"`` (``4 K`` numbers,
-    normalised and scaled to the budget), ``"Phi"`` and ``"rho"`` mapped into their boxes.
+    ``"split"`` with ``beta = (pi/2) * sigmoid(split)``, ``"coefficients"`` (``2 m K``
+    numbers, normalised and scaled to the budget), ``"Phi"`` and ``"rho"`` mapped into their
+    boxes. The phase and harmonic strokes drive the first two of the robot's ``m`` shape
+    coordinates and hold the others.
     """
     robot = _robot(problem, params)
     if problem.stroke == "fixed":
         return robot, problem.fixed_stroke
     if problem.stroke == "phase":
         theta = jnp.pi * jax.nn.sigmoid(params["theta"])
-        return robot, harmonic_stroke(theta)
+        return robot, _driving_first_two(harmonic_stroke(theta), _rows(problem))
     if problem.stroke == "harmonic":
         theta = jnp.pi * jax.nn.sigmoid(params["theta"])
         beta = 0.5 * jnp.pi * jax.nn.sigmoid(params["split"])
         a = problem.budget_value
-        return robot, _harmonic(theta, a * jnp.cos(beta), a * jnp.sin(beta))
+        stroke = _harmonic(theta, a * jnp.cos(beta), a * jnp.sin(beta))
+        return robot, _driving_first_two(stroke, _rows(problem))
     unit = _unit_fourier(params["coefficients"], problem.modes, _rows(problem))
     if problem.budget == "amplitude":
         return robot, _scaled(unit, problem.budget_value)
@@ -376,11 +415,17 @@ class Evaluation(NamedTuple):
 
     Attributes:
         loss: the scaled quantity minimised (``-V``, ``V`` or ``-E`` over :attr:`Problem.scale`,
-            plus the clearance barrier if :attr:`Problem.min_clearance` is set); ``+inf`` where
-            the stroke is infeasible (clearance, an arm length or the angle margin not positive
-            at a sample).
-        value: the objective itself, unscaled (``V`` in ``L omega`` or ``E``).
+            or the objective's own loss, :meth:`~vswim.objectives.kinds.Objective.loss`, plus
+            the clearance barrier if :attr:`Problem.min_clearance` is set); ``+inf`` where the
+            stroke is infeasible (clearance, an arm length or the angle margin not positive at
+            a sample).
+        value: the objective itself, unscaled (``V`` in ``L omega``, ``E``, a rotation in
+            rad, a pose error, an arc length per period in ``L``).
         drift, power, efficiency: of the decoded robot and stroke.
+        rotation, displacement: the lab-frame rotation ``dalpha`` (rad) and displacement
+            ``d`` (``L``, shape ``(2,)``) of one period.
+        circle_radius: the radius of the circle it swims on, ``inf`` where it does not turn
+            (:func:`vswim.trajectory.circle_radius`).
         clearance: the smallest gap between sphere surfaces over the period (> 0 if feasible).
         min_arm: the smallest arm length over the period (> 0 if feasible).
         angle_margin: for the V-robot, the smallest of ``phi`` and ``pi - phi`` over the period
@@ -399,6 +444,9 @@ class Evaluation(NamedTuple):
     min_arm: jax.Array
     angle_margin: jax.Array
     dissipative: jax.Array
+    rotation: jax.Array
+    displacement: jax.Array
+    circle_radius: jax.Array
 
 
 def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
@@ -407,9 +455,9 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
     res: SwimResult = simulate(
         robot, stroke, eps=problem.eps, hydro=problem.hydro, samples=problem.samples
     )
-    objective = problem.kind
-    value = getattr(res, objective.quantity)
-    scaled = -objective.sign * value / problem.scale
+    objective, settings = problem.kind, problem.settings
+    value = objective.value(res, settings)
+    scaled = objective.loss(value, res, settings, problem.scale)
     clearance = jnp.min(res.clearance)
     min_arm = jnp.min(res.arm_lengths)
     angle_margin = robot.angle_margin(res.shape)
@@ -427,6 +475,9 @@ def evaluate(problem: Problem, params: dict[str, jax.Array]) -> Evaluation:
         min_arm=min_arm,
         angle_margin=angle_margin,
         dissipative=dissipative,
+        rotation=res.rotation,
+        displacement=res.displacement,
+        circle_radius=circle_radius(res),
     )
 
 

@@ -2,7 +2,8 @@
 
 Each robot is a :class:`Robot` (a small pytree of its float parameters) registered under a
 ``kind``, the value of a config's ``[robot] kind``: ``"v"`` the seed paper's V-robot,
-``"linear"`` the linear three-sphere robot. A new robot is one module here with a registered
+``"linear"`` a linear chain of spheres, ``"steering_v"`` the V with independent arms,
+``"tree"`` any tree of spheres described by data. A new robot is one module here with a registered
 subclass of :class:`Robot`, imported below.
 """
 
@@ -11,6 +12,7 @@ subclass of :class:`Robot`, imported below.
 from vswim.robots import v as v
 from vswim.robots import linear as linear
 from vswim.robots import steering_v as steering_v
+from vswim.robots import tree as tree
 
 # isort: on
 from vswim.robots.base import Robot as Robot
@@ -19,4 +21,6 @@ from vswim.robots.base import kinds as kinds
 from vswim.robots.base import physical_radii as physical_radii
 from vswim.robots.base import register as register
 from vswim.robots.linear import LinearRobot as LinearRobot
+from vswim.robots.steering_v import SteeringVRobot as SteeringVRobot
+from vswim.robots.tree import TreeRobot as TreeRobot
 from vswim.robots.v import VRobot as VRobot

@@ -141,7 +141,10 @@ class VRobot(Robot):
 
     def small_amplitude_optimum(self, problem: Problem) -> dict[str, Any] | None:
         """The paper's optima (phase, amplitude split, power budget) at this geometry, from
-        :mod:`vswim.analytic`."""
+        :mod:`vswim.analytic`; none for an objective made of other than the drift or the
+        efficiency (the V-robot does not turn)."""
+        if problem.kind.quantity not in ("drift", "efficiency"):
+            return None
         eps, hydro, kind = float(problem.eps), problem.hydro, problem.objective
         Phi, rho, delta = float(self.Phi), float(self.rho), float(self.delta)
         amplitude = float(problem.budget_value)

@@ -11,6 +11,7 @@ import vswim
 from vswim.app.cli._common import EXIT_OK, add_output_options
 from vswim.app.results import describe, efficiency_formula
 from vswim.app.run import evaluate
+from vswim.trajectory import circle_radius, turns
 
 __all__ = [
     "DESCRIPTION", "EPILOG", "FILES", "add_arguments", "command", "period_lines", "turning_lines",
@@ -105,14 +106,15 @@ def command(args: argparse.Namespace) -> int:
 
 
 def turning_lines(result: vswim.SwimResult) -> list[str]:
-    """For a robot that turns (rotation per period ``dalpha != 0``): ``dalpha``, the
-    displacement ``d`` per period and the radius ``|d| / (2 |sin(dalpha / 2)|)`` of the
-    circle it swims on (docs/model.md §5); nothing for one that swims straight."""
-    dalpha = float(result.rotation)
-    if dalpha == 0.0:
+    """For a robot that turns (:func:`vswim.trajectory.turns`: a rotation per period
+    ``dalpha`` beyond rounding): ``dalpha``, the displacement ``d`` per period and the radius
+    ``|d| / (2 |sin(dalpha / 2)|)`` of the circle it swims on (docs/model.md §5); nothing for
+    one that swims straight."""
+    if not bool(turns(result)):  # zero rotation, or zero to rounding
         return []
+    dalpha = float(result.rotation)
     dx, dy = (float(x) for x in np.asarray(result.displacement))
-    radius = math.hypot(dx, dy) / (2.0 * abs(math.sin(dalpha / 2.0)))
+    radius = float(circle_radius(result))
     return [
         f"  rotation    dalpha = {dalpha:.6e} rad per period, displacement d = "
         f"({dx:.6e}, {dy:.6e}) L",

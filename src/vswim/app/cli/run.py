@@ -30,7 +30,10 @@ write the results to DIR.
 
 [objective] says what is optimised (docs/model.md section 4: why each needs its budget):
   kind      "drift" (maximise V), "reverse" (minimise V) or "efficiency" (maximise
-            Lighthill's E = 3 V^2 / P)
+            Lighthill's E = 3 V^2 / P); for a robot that turns, on its lab-frame motion
+            per period (section 8): "rotation" (largest rotation, direction `sign` = 1 or
+            -1), "pose" (closest to `target` = [x, y, alpha] after `periods` periods) or
+            "circle" (fastest along a circle of `radius`)
   stroke    "phase"     the paper's l~ = cos(tau), phi~ = cos(tau - theta), theta free
             "harmonic"  also the amplitude split free, at coefficient norm `amplitude`
             "fourier"   all 4 K coefficients free ([stroke] modes = K), under budget =
@@ -44,14 +47,18 @@ start is reported, and simulated again with vswim.simulate: the drift, power and
 written are exactly what simulate gives for the written robot and stroke.
 
 The objective is scaled to natural units: V / (eps^2 delta) for drift and reverse,
-E / (eps^2 delta^2) for efficiency. Progress (best scaled objective, starts still running)
-is shown on stderr when it is a terminal. [expect] lists reference values [value, atol]
-(Phi, rho, theta, scaled_value, analytic_relative) that the run checks: a failed check prints
-a FAILED line and is recorded in result.json, but the exit status stays 0.
+E / (eps^2 delta^2) for efficiency, dalpha / eps^2 for rotation, the pose error over
+M eps^2 delta, the arc length per period over eps^2 delta for circle. Progress (best
+scaled objective, starts still running) is shown on stderr when it is a terminal. [expect]
+lists reference values [value, atol] (Phi, rho, theta, scaled_value, analytic_relative) that
+the run checks: a failed check prints a FAILED line and is recorded in result.json, but the
+exit status stays 0.
 
 Files written to DIR (each atomically: a partial file is never left behind):
-  result.json      the objective and its budget, value (V or E, unscaled) and scaled_value,
-                   drift, power, efficiency, eps, hydro, samples, the optimised robot (with
+  result.json      the objective and its budget (and its options and what it reached), value
+                   (unscaled) and scaled_value, drift, power, efficiency, the lab-frame
+                   rotation, displacement, angular_velocity and circle_radius (null when
+                   straight) per period, eps, hydro, samples, the optimised robot (with
                    drag and physical sphere radii) and stroke (cos and sin, 2 x K; for phase
                    and harmonic strokes also theta and the amplitudes), the history (per
                    step: best scaled objective and gradient norm; per start: final value,
@@ -172,6 +179,25 @@ def command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _shown(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.7g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    return "null" if value is None else str(value)
+
+
+def _objective_lines(entry: Mapping[str, Any]) -> list[str]:
+    """What an objective with settings asked for and what the optimum reaches (result.json's
+    ``objective.options`` and ``objective.reached``), one line each."""
+    lines = []
+    for label, key in (("options", "options"), ("reached", "reached")):
+        if key in entry:
+            text = ", ".join(f"{k} = {_shown(v)}" for k, v in entry[key].items())
+            lines.append(f"  {label:<11} {text}")
+    return lines
+
+
 def _print_summary(
     config_path: str,
     cfg: Config,
@@ -210,12 +236,20 @@ def _print_summary(
             f"  stroke      theta = {stroke['theta']:.9g}, amplitudes "
             f"{stroke['amplitudes'][0]:.6g}, {stroke['amplitudes'][1]:.6g}"
         )
+    lines += _objective_lines(payload["objective"])
     lines += [
         f"  drift       V = {payload['drift']:.6e} L omega",
         f"  power       P = {payload['power']:.6e} (6 pi eta R_char L^2 omega^2)",
         f"  efficiency  {efficiency_formula(payload['robot']['drag_radii'])} = "
         f"{payload['efficiency']:.6e}",
     ]
+    if payload.get("circle_radius") is not None:
+        dx, dy = payload["displacement"]
+        lines += [
+            f"  rotation    dalpha = {payload['rotation']:.6e} rad per period, displacement "
+            f"d = ({dx:.6e}, {dy:.6e}) L",
+            f"  circle      radius |d| / (2 |sin(dalpha / 2)|) = {payload['circle_radius']:.6e} L",
+        ]
     ref = payload["analytic"]
     if ref is not None:
         rel = ref["relative_difference"]

@@ -9,7 +9,13 @@ key is optional and has the default below; anything else is an error. Sections a
     ``pi/2``). ``rho``: radius ratio ``R1 / R0`` (V only, default ``(sqrt(57) - 7)/2``, the
     ratio of maximal drift, :data:`vswim.analytic.RHO_MAX_DRIFT`). ``delta``: sphere size
     ``3 R_char / (2 L)`` (default ``0.01``). ``radii``: three positive sphere radii in any unit,
-    normalised to mean 1 (linear only, default ``[1, 1, 1]``).
+    normalised to mean 1 (linear only, default ``[1, 1, 1]``). ``kind = "tree"`` (a tree of
+    spheres described by data, :class:`vswim.TreeRobot`, docs/model.md §5) takes ``radii``,
+    ``arms`` (an array of ``[parent, child]`` pairs of sphere indices, a tree rooted at sphere
+    0), ``rest_lengths`` and ``rest_angles`` (one per arm; ``[]``, the default, for all 1 and
+    all 0), ``clockwise`` (the arm numbers, from 1, whose angles are measured clockwise) and
+    ``driven`` (the stroke's rows: strings ``"length J"`` or ``"angle J"``, ``J`` an arm
+    number), and ``delta``.
 ``[stroke]``
     ``eps``: stroke amplitude (units of ``L`` for lengths, radians for angles; default 0.05).
     ``modes``: number ``K >= 1`` of Fourier modes (default 1). ``initial``: how the
@@ -30,8 +36,12 @@ key is optional and has the default below; anything else is an error. Sections a
 ``[model]``
     ``hydro``: hydrodynamic model, one of :data:`vswim.MODELS` (default ``"rpy"``, the physical
     one). ``samples``: uniform phases per period (default 256).
-``[objective]`` (used by ``vswim run``; see :class:`ObjectiveConfig`, docs/model.md §4)
-    ``kind``: ``"drift"`` (default), ``"reverse"`` or ``"efficiency"``. ``stroke``:
+``[objective]`` (used by ``vswim run``; see :class:`ObjectiveConfig`, docs/model.md §4, §8)
+    ``kind``: ``"drift"`` (default), ``"reverse"``, ``"efficiency"``, or, built on the
+    lab-frame motion per period of a robot that turns, ``"rotation"`` (its own key ``sign``:
+    1, the default, counter-clockwise, or -1), ``"pose"`` (``target = [x, y, alpha]``,
+    required, and ``periods``, default 1) or ``"circle"`` (``radius``, required); a kind's own
+    keys are refused for the other kinds. ``stroke``:
     ``"phase"`` (default; the paper's unit-amplitude harmonic stroke, ``theta`` free),
     ``"harmonic"`` (also the amplitude split free), ``"fourier"`` (all ``4 K`` coefficients,
     ``K`` = ``[stroke] modes``) or ``"fixed"`` (the initial stroke; geometry only).

@@ -23,8 +23,17 @@ def build_robot(cfg: Config) -> Robot:
 
 
 def build_stroke(cfg: Config) -> FourierStroke:
-    """The initial :class:`~vswim.FourierStroke` of ``cfg`` (coefficients of shape ``(2, K)``)."""
+    """The initial :class:`~vswim.FourierStroke` of ``cfg`` (coefficients of shape ``(m, K)``).
+
+    The harmonic stroke drives the robot's first two shape coordinates and holds any others
+    (zero rows), like the ``"phase"`` and ``"harmonic"`` families of
+    :class:`vswim.objectives.Problem`: for the steering V, ``l~1 = cos(tau + theta1)``,
+    ``l~2 = cos(tau + theta1 - theta)`` with the angles held, the circle swimmer."""
     cos, sin = cfg.stroke.coefficients()
+    rows = len(build_robot(cfg).shape_names)
+    if cfg.stroke.initial == "harmonic" and rows > cos.shape[0]:
+        pad = np.zeros((rows - cos.shape[0], cos.shape[1]))
+        cos, sin = np.concatenate([cos, pad]), np.concatenate([sin, pad])
     return FourierStroke(cos=cos, sin=sin)
 
 
@@ -75,6 +84,7 @@ def build_problem(cfg: Config) -> Problem:
         hydro=cfg.model.hydro,
         samples=cfg.model.samples,
         min_clearance=o.min_clearance,
+        objective_options=o.options,
     )
 
 

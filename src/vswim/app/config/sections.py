@@ -21,7 +21,7 @@ import numpy as np
 from vswim import hydro as hydro_models
 from vswim import robots
 from vswim.app.config.toml import ConfigError, Table, closest, one_line
-from vswim.objectives import BUDGETS, GEOMETRY, OBJECTIVES, STROKES
+from vswim.objectives import BUDGETS, GEOMETRY, OBJECTIVES, STROKES, kinds
 from vswim.optimise import OPTIMISERS, Optimiser
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke, harmonic_stroke
@@ -86,6 +86,11 @@ def _kind_values(kind: str) -> tuple[tuple[str, Any], ...]:
     return tuple(robots.get(kind).config_defaults().items())
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with its tuples, nested ones included, as lists (as TOML and JSON hold them)."""
+    return [_plain(v) for v in value] if isinstance(value, (tuple, list)) else value
+
+
 def _and(names: list[str]) -> str:
     return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
@@ -99,7 +104,11 @@ class RobotConfig:
     between the arms, radians), ``rho`` (radius ratio ``R1 / R0``) and ``delta``; for the
     linear robot ``delta``, ``radii`` (the ``n >= 2`` sphere radii, any unit) and
     ``rest_lengths`` (the ``n - 1`` rest arm lengths, any unit; default two unit arms, so a
-    chain of other than three spheres needs them). ``delta`` is
+    chain of other than three spheres needs them); for the tree robot (``kind = "tree"``,
+    :class:`vswim.TreeRobot`) ``radii``, ``arms`` (``[parent, child]`` pairs of sphere indices),
+    ``rest_lengths``, ``rest_angles`` (``[]``: all 1, all 0), ``clockwise`` (arm numbers) and
+    ``driven`` (strings ``"length J"``, ``"angle J"``, ``J`` an arm number from 1). Each robot
+    says how its keys are typed (:meth:`vswim.robots.Robot.config_value`). ``delta`` is
     ``3 R_char / (2 L)``, the sphere size relative to the mean arm length ``L``, for every
     robot. Each key reads as an attribute (``cfg.robot.Phi``), ``None`` for a key of another
     kind of robot.
@@ -133,7 +142,17 @@ class RobotConfig:
         kind = t.get_str("kind", cls.kind, robots.kinds())
         robot = robots.get(kind)
         defaults = robot.config_defaults()
-        values: dict[str, Any] = {"delta": t.get_float("delta", defaults["delta"])}
+
+        def read(key: str) -> Any:
+            # the robot says how its keys are typed (Robot.config_value)
+            if key not in t.data:
+                return defaults[key]
+            try:
+                return robot.config_value(key, t.data[key])
+            except (TypeError, ValueError) as err:
+                raise t.error(key, one_line(str(err)).removeprefix(f"{key} ")) from err
+
+        values: dict[str, Any] = {"delta": read("delta")}
         for key in keys[1:]:
             if key not in defaults and key in t.data:
                 owners = [k for k in robots.kinds() if key in robots.get(k).config_defaults()]
@@ -141,13 +160,9 @@ class RobotConfig:
                 takes = _and(own) if own else "only delta"
                 where = " or ".join(json.dumps(k) for k in owners)
                 t.forbid(key, f"applies only to kind = {where}; the {robot.title} takes {takes}")
-        for key, default in defaults.items():
-            if key == "delta":
-                continue
-            if isinstance(default, tuple):
-                values[key] = t.get_floats(key) if key in t.data else default
-            else:
-                values[key] = t.get_float(key, default)
+        for key in defaults:
+            if key != "delta":
+                values[key] = read(key)
         cfg = cls(kind, tuple((k, values[k]) for k in defaults))
         # the constructor refuses drag radii that float64 cannot hold, naming rho or radii
         t.library(cfg.robot, keys)
@@ -158,10 +173,8 @@ class RobotConfig:
         return robots.get(self.kind).from_config(self.parameters)
 
     def to_dict(self) -> dict[str, Any]:
-        """The keys that apply to this kind, as a TOML-able dict."""
-        return {"kind": self.kind} | {
-            k: list(v) if isinstance(v, tuple) else v for k, v in self.values
-        }
+        """The keys that apply to this kind, as a TOML-able dict (arrays as lists)."""
+        return {"kind": self.kind} | {k: _plain(v) for k, v in self.values}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -355,14 +368,35 @@ def _bounds(t: Table, key: str, default: tuple[float, float]) -> tuple[float, fl
     return values[0], values[1]
 
 
+def _objective_options(t: Table, kind: str) -> tuple[tuple[str, Any], ...]:
+    """The keys of ``[objective]`` that belong to the objective ``kind`` (its
+    :attr:`~vswim.objectives.kinds.Objective.options`), checked by the objective itself, with
+    defaults filled in; the other objectives' keys are refused."""
+    objective = kinds.get(kind)
+    own = {o.name: o for o in objective.options}
+    for key in kinds.option_names():
+        if key not in own:
+            owners = [n for n in OBJECTIVES if key in {o.name for o in kinds.get(n).options}]
+            where = " or ".join(json.dumps(n) for n in owners)
+            t.forbid(key, f"applies only to kind = {where}, not {json.dumps(kind)}")
+    for name, option in own.items():
+        if option.default is None and name not in t.data:
+            raise t.error(name, f"required for kind = {json.dumps(kind)}: {option.description}")
+    given = {name: t.data[name] for name in own if name in t.data}
+    return tuple(t.library(lambda: objective.settle(given), tuple(own)).items())
+
+
 @dataclasses.dataclass(frozen=True)
 class ObjectiveConfig:
     """``[objective]``: what ``vswim run`` optimises, over which stroke family, under which
     budget (docs/model.md §4; :class:`vswim.objectives.Problem` has the reasons).
 
     Attributes:
-        kind: ``"drift"`` (maximise ``V``), ``"reverse"`` (minimise ``V``) or ``"efficiency"``
-            (maximise Lighthill's ``E = 3 V^2 / P``).
+        kind: ``"drift"`` (maximise ``V``), ``"reverse"`` (minimise ``V``), ``"efficiency"``
+            (maximise Lighthill's ``E = 3 V^2 / P``), or, for a robot that turns (lab-frame
+            motion per period, docs/model.md §8), ``"rotation"`` (largest rotation per period
+            in the direction ``sign``), ``"pose"`` (closest to ``target`` after ``periods``
+            periods) or ``"circle"`` (fastest along a circle of ``radius``).
         stroke: ``"fixed"`` (the ``[stroke]`` initial stroke; only the geometry is free),
             ``"phase"`` (the paper's ``l~ = cos(tau)``, ``phi~ = cos(tau - theta)``, ``theta``
             free), ``"harmonic"`` (also the amplitude split free at coefficient norm
@@ -382,6 +416,12 @@ class ObjectiveConfig:
         min_clearance: gap between sphere surfaces, in ``L``, in ``[0, 1)``, below which the
             loss gains the barrier of :attr:`vswim.objectives.Problem.min_clearance` (default
             0: none; overlap is always refused).
+        options: ``(key, value)`` of the kind's own keys, defaults filled in
+            (:attr:`vswim.objectives.kinds.Objective.options`): ``sign`` (rotation: 1
+            counter-clockwise, the default, or -1 clockwise), ``target`` (pose, required:
+            ``[x, y, alpha]`` in ``L``, ``L``, rad), ``periods`` (pose: an integer >= 1,
+            default 1), ``radius`` (circle, required: ``R > 0`` in ``L``); each is refused for
+            the kinds it does not apply to.
     """
 
     kind: str = "drift"
@@ -393,10 +433,11 @@ class ObjectiveConfig:
     Phi_bounds: tuple[float, float] | None = None
     rho_bounds: tuple[float, float] | None = None
     min_clearance: float = 0.0
+    options: tuple[tuple[str, Any], ...] = ()
 
     KEYS: ClassVar[tuple[str, ...]] = (
         "kind", "stroke", "budget", "amplitude", "power", "geometry", "Phi_bounds", "rho_bounds",
-        "min_clearance",
+        "min_clearance", *kinds.option_names(),
     )  # fmt: skip
     PHI_BOUNDS: ClassVar[tuple[float, float]] = (math.pi / 6, 5 * math.pi / 6)
     RHO_BOUNDS: ClassVar[tuple[float, float]] = (0.01, 100.0)
@@ -408,6 +449,7 @@ class ObjectiveConfig:
         ``power`` need the other sections and are filled in there)."""
         t.check_keys(cls.KEYS)
         kind = t.get_str("kind", cls.kind, OBJECTIVES)
+        options = _objective_options(t, kind)
         stroke = t.get_str("stroke", cls.stroke, STROKES)
         if stroke == "fourier":
             if "budget" not in t.data:
@@ -446,11 +488,13 @@ class ObjectiveConfig:
                 bounds[key] = None
         min_clearance = t.get_float("min_clearance", cls.min_clearance)
         return cls(kind, stroke, budget, amplitude, power, geometry, **bounds,
-                   min_clearance=min_clearance)  # fmt: skip
+                   min_clearance=min_clearance, options=options)  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """The keys that apply to this problem, as a TOML-able dict."""
-        out: dict[str, Any] = {"kind": self.kind, "stroke": self.stroke}
+        out: dict[str, Any] = {"kind": self.kind}
+        out |= {key: list(v) if isinstance(v, tuple) else v for key, v in self.options}
+        out["stroke"] = self.stroke
         for key in ("budget", "amplitude", "power"):
             if getattr(self, key) is not None:
                 out[key] = getattr(self, key)

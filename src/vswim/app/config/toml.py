@@ -21,6 +21,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from vswim.robots.base import describe_config_value
+
 __all__ = [
     "ConfigError",
     "Table",
@@ -71,20 +73,9 @@ def toml_value(value: Any, limit: int = 60) -> str:
 
 
 def describe_value(value: Any) -> str:
-    """What kind of TOML value ``value`` is, for error messages."""
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a float"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "an array"
-    if isinstance(value, dict):
-        return "a table"
-    return f"a {type(value).__name__}"
+    """What kind of TOML value ``value`` is, for error messages (the robots' own reader of
+    their keys, :meth:`vswim.robots.Robot.config_value`, words it the same way)."""
+    return describe_config_value(value)
 
 
 def closest(name: str, valid: tuple[str, ...]) -> str | None:

@@ -237,6 +237,8 @@ def _objective_key(err: Exception, objective: ObjectiveConfig) -> str | None:
     parameter = getattr(err, "parameter", None)
     if parameter == "budget_value":
         return "power" if objective.budget == "power" else "amplitude"
+    if parameter in dict(objective.options):  # the objective's own keys keep their names
+        return parameter
     return _OBJECTIVE_KEYS.get(parameter) if parameter is not None else None
 
 

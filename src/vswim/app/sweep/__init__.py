@@ -22,7 +22,10 @@ A sweep config is a ``vswim`` config (its sections ``[robot]``, ``[stroke]``, ``
     initial = "harmonic"``, or ``[objective] stroke = "fixed"`` when optimising), ``eps`` and
     ``delta``: an array of increasing values (grid only), or a table ``{low, high, num,
     scale}`` with ``num >= 2`` points (grid only) spaced ``"linear"`` (default) or ``"log"``.
-    ``model``: an array of hydrodynamic models (default: ``[model] hydro``). An axis not
+    Also ``<name>_<i>`` for entry ``i`` of an array parameter of the robot (the steering V's
+    ``radii_0 .. radii_2``; :func:`~vswim.app.sweep.spec.entry_axes`): it replaces that entry of
+    the parameter as the base robot holds it (normalised), and the robot normalises the array
+    again. ``model``: an array of hydrodynamic models (default: ``[model] hydro``). An axis not
     given keeps the base point's value. Axes that ``[objective] geometry`` optimises cannot
     be swept.
 
@@ -56,11 +59,15 @@ evaluate
     ``efficiency`` ``E = 3 V^2 / P``, ``clearance`` (smallest gap between sphere surfaces over
     the period, ``L``), ``min_arm`` (shortest arm, ``L``), ``drift_asymptotic`` (leading
     order: V-robot ``2 eps^2 delta U(Phi, rho) <l~ phi~_tau>`` times the model's coupling,
-    :func:`vswim.analytic.drift`; linear robot :func:`vswim.analytic.linear_drift`).
+    :func:`vswim.analytic.drift`; linear robot :func:`vswim.analytic.linear_drift`),
+    ``rotation`` (``dalpha`` per period, lab frame, rad), ``angular_velocity``
+    (``dalpha / 2 pi``) and ``circle_radius`` (``L``; ``inf`` for a straight swimmer,
+    :func:`vswim.trajectory.turns`).
 optimise
     ``value`` (``V`` or ``E``), ``scaled_value`` (``V / (eps^2 delta)`` or
-    ``E / (eps^2 delta^2)``), ``drift``, ``power``, ``efficiency``, ``clearance``, ``min_arm``
-    of the best start; ``grad_norm`` (of the scaled loss), ``steps`` (int), ``converged``
+    ``E / (eps^2 delta^2)``, or the objective's own unit), ``drift``, ``power``, ``efficiency``,
+    ``clearance``, ``min_arm``, ``rotation``, ``angular_velocity``, ``circle_radius`` of the
+    best start; ``grad_norm`` (of the scaled loss), ``steps`` (int), ``converged``
     (bool: stopped by the gradient or relative-change rule rather than the step limit);
     ``theta`` (phase lag of mode 1) and ``beta`` (amplitude split ``atan2(|phi~|, |l~|)``) of
     the optimal stroke; ``Phi_opt``, ``rho_opt`` where the geometry is optimised; for

@@ -23,7 +23,9 @@ import numpy as np
 import optax
 
 import vswim
+from vswim.app.config import build_robot
 from vswim.app.io import NpzWriter, open_atomic, write_atomic
+from vswim.app.results import efficiency_formula
 from vswim.app.sweep.chunks import chunk_field, gather
 from vswim.app.sweep.figures import write_figures
 from vswim.app.sweep.spec import FORMAT, SweepSpec, natural_unit
@@ -100,6 +102,10 @@ _FIELD_DOC = {
     "clearance": "smallest gap between sphere surfaces over the period, L",
     "min_arm": "shortest arm over the period, L",
     "drift_asymptotic": "leading-order drift (analytic), L omega",
+    "rotation": "rotation dalpha of the body per period (lab frame, counter-clockwise > 0), rad",
+    "angular_velocity": "mean angular velocity dalpha / (2 pi), omega",
+    "circle_radius": "radius |d| / (2 |sin(dalpha / 2)|) of the circle the robot swims on, L; "
+    "inf for a straight swimmer (no rotation beyond rounding, vswim.trajectory.turns)",
     "feasible": "spheres apart, arms positive, angle in (0, pi), model dissipative, results "
     "finite (optimise: at the best start, which did not fail) (bool)",
     "value": "optimised objective (V or E), unscaled",
@@ -121,20 +127,43 @@ def main_field(spec: SweepSpec) -> str:
     return "drift" if spec.mode == "evaluate" else "scaled_value"
 
 
-def _scaled_label(spec: SweepSpec) -> str:
-    """How the main field is scaled, in words."""
+def _scaled_label(spec: SweepSpec, field: str | None = None) -> str:
+    """How the main field (or ``field``: ``"rotation"``) is scaled, in words."""
+    if field == "rotation":
+        return kinds.get("rotation").label
     name = spec.base.objective.kind if spec.mode == "optimise" else "drift"
     return kinds.get(name).label
 
 
-def _scaled_main(spec: SweepSpec, out: Path, m: int, index: np.ndarray) -> np.ndarray:
-    """The main field in natural units at the points ``index``; NaN where infeasible."""
-    value = gather(out, spec, m, main_field(spec), index).astype(float)
-    if spec.mode == "evaluate":
+def _scaled_main(
+    spec: SweepSpec, out: Path, m: int, index: np.ndarray, field: str | None = None
+) -> np.ndarray:
+    """The main field (or ``field``) in natural units at the points ``index``; NaN where
+    infeasible. The drift of an evaluation sweep is divided by ``eps^2 delta`` here, the
+    rotation by the rotation objective's unit ``eps^2``; an optimisation's ``scaled_value`` is
+    scaled already."""
+    name = field or main_field(spec)
+    value = gather(out, spec, m, name, index).astype(float)
+    if name != "scaled_value":
         coords = spec.coordinates_at(index.ravel())
-        value = value / natural_unit(spec, coords, index.size).reshape(index.shape)
+        unit = natural_unit(spec, coords, index.size)
+        if name == "rotation":
+            eps = coords.get("eps", np.full(index.size, spec.base.stroke.eps))
+            delta = coords.get("delta", np.full(index.size, spec.base.robot.delta))
+            unit = np.asarray(kinds.get("rotation").scale(eps, delta))
+        value = value / unit.reshape(index.shape)
     ok = gather(out, spec, m, "feasible", index)
     return np.where(ok & np.isfinite(value), value, np.nan)
+
+
+def turns_anywhere(spec: SweepSpec, out: Path) -> bool:
+    """Whether the robot turns at some feasible point (a finite ``circle_radius``); read chunk
+    by chunk."""
+    for c in range(spec.chunks):
+        radius = chunk_field(out, c, "circle_radius")
+        if np.any(np.isfinite(radius) & chunk_field(out, c, "feasible")):
+            return True
+    return False
 
 
 def _parabola(t: np.ndarray, f: np.ndarray) -> tuple[float, float] | None:
@@ -152,13 +181,15 @@ def _parabola(t: np.ndarray, f: np.ndarray) -> tuple[float, float] | None:
     return float(vertex), float(f1 - slope**2 / (4.0 * curvature))
 
 
-def _refine(spec: SweepSpec, out: Path, m: int, index: int) -> dict[str, Any] | None:
+def _refine(
+    spec: SweepSpec, out: Path, m: int, index: int, field: str | None = None
+) -> dict[str, Any] | None:
     """A grid extremum refined by a parabola along each axis through the point and its two
     neighbours (in the axis's own scale, log for a log axis; cross terms neglected)."""
     grids = [a.grid() for a in spec.axes]
     shape = tuple(len(g) for g in grids)
     multi = np.unravel_index(index, shape)
-    f1 = float(_scaled_main(spec, out, m, np.array([index]))[0])
+    f1 = float(_scaled_main(spec, out, m, np.array([index]), field)[0])
     at: dict[str, float] = {}
     value = f1
     for k, (axis, g) in enumerate(zip(spec.axes, grids, strict=True)):
@@ -171,7 +202,7 @@ def _refine(spec: SweepSpec, out: Path, m: int, index: int) -> dict[str, Any] | 
             pos = [int(n) for n in multi]
             pos[k] = j
             near.append(int(np.ravel_multi_index(tuple(pos), shape)))
-        fm, fp = _scaled_main(spec, out, m, np.array(near))
+        fm, fp = _scaled_main(spec, out, m, np.array(near), field)
         t = np.log(g[i - 1 : i + 2]) if axis.scale == "log" else g[i - 1 : i + 2]
         top = _parabola(t, np.array([fm, f1, fp]))
         if top is not None:
@@ -180,17 +211,17 @@ def _refine(spec: SweepSpec, out: Path, m: int, index: int) -> dict[str, Any] | 
     return {"value": value, "at": at}
 
 
-def _summary(spec: SweepSpec, out: Path) -> list[dict[str, Any]]:
-    """Per model: the extrema of the main field in natural units over the feasible points,
-    where they are (grid: also refined between grid points), and the infeasible count; read
-    chunk by chunk."""
+def _summary(spec: SweepSpec, out: Path, field: str | None = None) -> list[dict[str, Any]]:
+    """Per model: the extrema of the main field (or ``field``) in natural units over the
+    feasible points, where they are (grid: also refined between grid points), and the
+    infeasible count; read chunk by chunk."""
     rows = []
     for m, model in enumerate(spec.models):
         best: dict[str, tuple[float, int]] = {"max": (-math.inf, -1), "min": (math.inf, -1)}
         infeasible = 0
         for k in range(spec.chunks_per_model):
             _, start, stop = spec.chunk_range(m * spec.chunks_per_model + k)
-            value = _scaled_main(spec, out, m, np.arange(start, stop))
+            value = _scaled_main(spec, out, m, np.arange(start, stop), field)
             infeasible += int(np.sum(np.isnan(value)))
             if np.all(np.isnan(value)):
                 continue
@@ -199,15 +230,15 @@ def _summary(spec: SweepSpec, out: Path) -> list[dict[str, Any]]:
                 best["max"] = (float(value[i]), start + i)
             if value[j] < best["min"][0]:
                 best["min"] = (float(value[j]), start + j)
-        row: dict[str, Any] = {"model": model, "field": main_field(spec)}
-        row |= {"scaled": _scaled_label(spec), "infeasible": infeasible}
+        row: dict[str, Any] = {"model": model, "field": field or main_field(spec)}
+        row |= {"scaled": _scaled_label(spec, field), "infeasible": infeasible}
         for key, (extremum, index) in best.items():
             if index < 0:
                 continue
             at = {k: float(v[0]) for k, v in spec.coordinates_at(np.array([index])).items()}
             row[key] = {"value": extremum, "at": at}
             if spec.kind == "grid":
-                row[key]["refined"] = _refine(spec, out, m, index)
+                row[key]["refined"] = _refine(spec, out, m, index, field)
         rows.append(row)
     return rows
 
@@ -234,12 +265,15 @@ def assemble(
         "points": spec.total,
         "chunks": spec.chunks,
         "sweep": spec.to_dict(),
-        "fields": {f: _FIELD_DOC.get(f, "") for f in spec.fields},
+        "fields": {f: _FIELD_DOC.get(f, "") for f in spec.fields}
+        | {"efficiency": efficiency_formula(build_robot(spec.base).drag_radii())},
         "summary": _summary(spec, out),
         "config": spec.base.to_dict(),
         "versions": _versions(),
         "run": stats | {"processes": processes, "devices_per_process": devices},
     }
+    if turns_anywhere(spec, out):  # the extrema of the rotation too
+        description["rotation_summary"] = _summary(spec, out, "rotation")
     written = write_figures(out, spec) if figures else []
     description["figures"] = [p.name for p in written]
     text = json.dumps(description, indent=2, allow_nan=False) + "\n"

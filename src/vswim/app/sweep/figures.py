@@ -129,7 +129,7 @@ def _own_marks(plane: _Plane, z: np.ndarray, which: tuple[str, ...]) -> list[Any
             x, y = float(plane.values[0][i]), float(plane.values[1][j])
         else:
             x, y = float(plane.values[0][flat]), float(plane.values[1][flat])
-        at = ", ".join(f"{_SYMBOLS[n]} = {v:.4g}" for n, v in zip(plane.axes, (x, y), strict=True))
+        at = ", ".join(f"{_symbol(n)} = {v:.4g}" for n, v in zip(plane.axes, (x, y), strict=True))
         marker, colour = ("P", "white") if key == "max" else ("X", "white")
         marks.append(SweepMark(x, y, f"this sweep: {key} {z.flat[flat]:.4g} at {at}", marker,
                                colour))  # fmt: skip
@@ -170,7 +170,7 @@ def _subtitle(spec: SweepSpec, model: str, plane: _Plane) -> str:
         parts.append(f"best {o.kind}, {o.stroke} stroke, {b.optimiser.starts} start(s)")
     parts.append(f"{b.model.samples} samples")
     for name, value in plane.fixed.items():
-        parts.append(f"{_SYMBOLS[name]} = {value:.4g} (middle of its axis)")
+        parts.append(f"{_symbol(name)} = {value:.4g} (middle of its axis)")
     shape = "x".join(str(n) for n in spec.shape[1:]) if spec.kind == "grid" else spec.points
     parts.append(f"{shape} points" + (" (strided)" if plane.points.size < spec.points else ""))
     return "; ".join(parts)
@@ -194,19 +194,53 @@ class _Figure(NamedTuple):
     paper_values: bool = False  # the colour scale is what the paper's values are of
 
 
+def _motion_figures(
+    get: Callable[[str], np.ndarray], eps: np.ndarray, delta: np.ndarray
+) -> list[_Figure]:
+    """Where the robot turns somewhere: its rotation per period in the rotation objective's
+    unit (``eps^2``), and the signed curvature of the circle it swims on (``sign(dalpha) / R``,
+    0 for a straight swimmer)."""
+    rotation, radius = get("rotation"), get("circle_radius")
+    if not np.any(np.isfinite(radius)):
+        return []
+    curvature = np.sign(rotation) / radius  # inf -> 0
+    objective = kinds.get("rotation")
+    unit = np.asarray(objective.scale(eps, delta))
+    return [
+        _Figure(
+            "rotation_map", "Rotation per period (lab frame, counter-clockwise > 0)",
+            objective.mathtext_label, rotation / unit, centre=0.0,
+            zero_label=r"$\Delta\alpha = 0$: no turning", own=("max", "min"),
+        ),
+        _Figure(
+            "curvature_map", "Curvature of the circle swum on (sign: direction of turning)",
+            r"$\mathrm{sign}(\Delta\alpha) / R$ [$1/L$]", curvature, centre=0.0,
+            zero_label="straight", own=("max", "min"),
+        ),
+    ]  # fmt: skip
+
+
 def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray,
              delta: np.ndarray) -> list[_Figure]:  # fmt: skip
     """The figures of one model block: ``get(name)`` gives a field on the figure's points,
     ``unit`` is ``eps^2 delta`` there."""
     e_label, v_label = r"$E / (\varepsilon^2 \delta^2)$", r"$V / (\varepsilon^2 \delta)$"
+    motion = _motion_figures(get, np.sqrt(unit / delta), delta)
     if spec.mode == "evaluate":
         v, v0 = get("drift"), get("drift_asymptotic")
-        defined = np.abs(v0 / unit) > 0.05 * np.nanmax(np.abs(v0 / unit))
+        known = np.isfinite(v0)  # no closed form: NaN everywhere, and no ratio map
+        top = np.max(np.abs(v0[known] / unit[known])) if known.any() else np.nan
+        defined = np.abs(v0 / unit) > 0.05 * top
+        drift_title, drift_label = "Drift of the simulated robot", v_label
+        zero_label = "V = 0: the direction of swimming reverses"
+        if motion:  # <U_x> of a robot that turns is a body-frame mean, not a drift
+            drift_title = r"Body-frame mean $\langle U_x \rangle$ (not a lab-frame drift: it turns)"
+            drift_label = r"$\langle U_x \rangle / (\varepsilon^2 \delta)$"
+            zero_label = r"$\langle U_x \rangle = 0$"
         return [
             _Figure(
-                "drift_map", "Drift of the simulated robot", v_label, v / unit, centre=0.0,
-                zero_label="V = 0: the direction of swimming reverses", paper=_PAPER_DRIFT,
-                own=("max", "min"), paper_values=True,
+                "drift_map", drift_title, drift_label, v / unit, centre=0.0,
+                zero_label=zero_label, paper=_PAPER_DRIFT, own=("max", "min"), paper_values=True,
             ),
             _Figure(
                 "drift_ratio_map", "Exact over asymptotic drift (leading order in eps, delta)",
@@ -219,15 +253,19 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
                 get("efficiency") / (unit * delta), paper=_PAPER_EFFICIENCY, own=("max",),
                 paper_values=True,
             ),
+            *motion,
         ]  # fmt: skip
     kind, stroke = spec.base.objective.kind, spec.base.objective.stroke
     objective = kinds.get(kind)
-    eff = objective.quantity == "efficiency"
+    eff, drift = objective.quantity == "efficiency", objective.quantity == "drift"
+    # the paper's values are of the drift and the efficiency; other objectives have their own
+    label = e_label if eff else v_label if drift else objective.mathtext_label
+    paper = _PAPER_EFFICIENCY if eff else _PAPER_DRIFT if drift else ()
     out = [
         _Figure(
-            "best_value_map", f"Optimal {kind} at every point", e_label if eff else v_label,
-            get("scaled_value"), centre=None if eff else 0.0, zero_label="V = 0",
-            paper=_PAPER_EFFICIENCY if eff else _PAPER_DRIFT,
+            "best_value_map", f"Optimal {kind} at every point", label,
+            get("scaled_value"), centre=None if eff else 0.0,
+            zero_label="V = 0" if drift or eff else f"{objective.symbol} = 0", paper=paper,
             own=("max",) if objective.sign > 0 else ("min",), paper_values=True,
         )
     ]  # fmt: skip
@@ -254,7 +292,7 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
                 centre=1.0, zero=asym, zero_label="asymptotic optimum = 0",
             )
         )  # fmt: skip
-    return out
+    return out + motion
 
 
 def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
@@ -270,7 +308,7 @@ def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
     unit = natural_unit(spec, coords, plane.points.size).reshape(plane.points.shape)
     delta = coords.get("delta", np.full(plane.points.size, spec.base.robot.delta))
     delta = delta.reshape(plane.points.shape)
-    names = [_AXIS_LABELS[a] for a in plane.axes]
+    names = [_axis_label(a) for a in plane.axes]
     logs = [_is_log(spec, a) for a in plane.axes]
     angles = [a in _ANGLES for a in plane.axes]
     for m, model in enumerate(spec.models):
@@ -281,6 +319,8 @@ def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
             figures = _figures(spec, get, unit, delta)
         for f in figures:
             z = np.where(ok, f.z, np.nan)
+            if not np.any(np.isfinite(z)):
+                continue  # nothing to draw (no closed form to compare with, say)
             paper = _paper_marks(plane, f.paper)
             title = f.title
             coupling = hydro_models.get(model).coupling
@@ -312,6 +352,22 @@ def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
                 )  # fmt: skip
             written.append(path)
     return written
+
+
+def _axis_label(name: str) -> str:
+    """The label of an axis: its own, or for an entry axis (``radii_1``) the entry named."""
+    if name in _AXIS_LABELS:
+        return _AXIS_LABELS[name]
+    parameter, _, index = name.rpartition("_")
+    return f"entry {index} of the robot's {parameter} (the others held)"
+
+
+def _symbol(name: str) -> str:
+    """The symbol of an axis in mathtext (``radii_1``: ``radii[1]``)."""
+    if name in _SYMBOLS:
+        return _SYMBOLS[name]
+    parameter, _, index = name.rpartition("_")
+    return rf"$\mathrm{{{parameter}}}[{index}]$"
 
 
 def _is_log(spec: SweepSpec, name: str) -> bool:

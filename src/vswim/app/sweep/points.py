@@ -29,6 +29,7 @@ from vswim.dynamics import SwimResult, is_dissipative, simulate
 from vswim.optimise import feasible, optimise_batch, verdict
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke, harmonic_stroke
+from vswim.trajectory import circle_radius
 
 __all__ = [
     "BasePoint",
@@ -62,17 +63,29 @@ def base_point(base: Config) -> BasePoint:
 
 def point(base: Config, start: BasePoint, x: Mapping[str, Any]) -> tuple[Robot, FourierStroke, Any]:
     """The robot, stroke and ``eps`` at the base point with the swept coordinates ``x``: the
-    robot's parameters among them (``Phi``, ``rho``, ``delta``) replace the base robot's, a
-    swept ``theta`` sets the harmonic stroke's phase lag, a swept ``eps`` the amplitude."""
-    own = {name: x[name] for name in start.robot.parameters() if name in x}
+    robot's parameters among them (``Phi``, ``rho``, ``delta``) replace the base robot's, and
+    so do the entries of its array parameters (``radii_1``: entry 1 of ``radii``, see
+    :func:`~vswim.app.sweep.spec.entry_axes`); a swept ``theta`` sets the harmonic stroke's
+    phase lag (the first two shape coordinates driven, any others held), a swept ``eps`` the
+    amplitude."""
+    parameters = start.robot.parameters()
+    own = {name: x[name] for name in parameters if name in x}
+    for name, value in parameters.items():
+        if np.ndim(value) != 1:
+            continue
+        entries = [(i, x[f"{name}_{i}"]) for i in range(np.shape(value)[0]) if f"{name}_{i}" in x]
+        if entries:
+            array = jnp.asarray(value)
+            for i, entry in entries:
+                array = array.at[i].set(entry)
+            own[name] = array
     robot = start.robot.replace(**own) if own else start.robot
     if "theta" in x:
         first = harmonic_stroke(x["theta"], base.stroke.theta1 or 0.0)
-        pad = jnp.zeros((2, base.stroke.modes - 1))
-        stroke = FourierStroke(
-            cos=jnp.concatenate([first.cos, pad], axis=1),
-            sin=jnp.concatenate([first.sin, pad], axis=1),
-        )
+        rows = start.cos.shape[0]
+        cos = jnp.zeros((rows, base.stroke.modes)).at[:2, :1].set(first.cos)
+        sin = jnp.zeros((rows, base.stroke.modes)).at[:2, :1].set(first.sin)
+        stroke = FourierStroke(cos=cos, sin=sin)
     else:
         stroke = FourierStroke(cos=start.cos, sin=start.sin)
     return robot, stroke, x.get("eps", base.stroke.eps)
@@ -91,7 +104,20 @@ def _evaluation(robot: Robot, res: SwimResult) -> objectives.Evaluation:
         min_arm=jnp.min(res.arm_lengths),
         angle_margin=robot.angle_margin(res.shape),
         dissipative=is_dissipative(res),
+        rotation=res.rotation,
+        displacement=res.displacement,
+        circle_radius=circle_radius(res),
     )
+
+
+def _motion(ev: objectives.Evaluation) -> dict[str, jax.Array]:
+    """The lab-frame fields of a point: ``rotation`` per period (rad), ``angular_velocity``
+    ``rotation / 2 pi`` (``omega``) and ``circle_radius`` (``L``, ``inf`` when straight)."""
+    return {
+        "rotation": ev.rotation,
+        "angular_velocity": ev.rotation / (2.0 * jnp.pi),
+        "circle_radius": ev.circle_radius,
+    }
 
 
 def evaluate_point(base: Config, model: str) -> PointFunction:
@@ -116,6 +142,7 @@ def evaluate_point(base: Config, model: str) -> PointFunction:
             "min_arm": ev.min_arm,
             "drift_asymptotic": jnp.full_like(res.drift, jnp.nan)
             if asymptotic is None else asymptotic,
+            **_motion(ev),
             "feasible": feasible(ev) & jnp.isfinite(res.drift) & jnp.isfinite(res.power),
         }  # fmt: skip
 
@@ -195,6 +222,7 @@ def optimise_point(base: Config, model: str) -> PointFunction:
             "efficiency": e.efficiency,
             "clearance": e.clearance,
             "min_arm": e.min_arm,
+            **_motion(e),
             "grad_norm": grad_norm,
             "steps": result.steps[best],
             "converged": result.converged[best],

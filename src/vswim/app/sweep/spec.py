@@ -23,7 +23,15 @@ from typing import Any
 import numpy as np
 
 from vswim import robots
-from vswim.app.config import Config, ConfigError, Table, build_problem, parse_config, read_toml
+from vswim.app.config import (
+    Config,
+    ConfigError,
+    Table,
+    build_problem,
+    build_robot,
+    parse_config,
+    read_toml,
+)
 from vswim.app.config.toml import describe_value, one_line
 from vswim.app.sweep.points import base_point, phase_reference, point, starting_points
 from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, simulate
@@ -36,16 +44,19 @@ __all__ = [
     "FORMAT",
     "KINDS",
     "MODES",
+    "MOTION_FIELDS",
     "SCALES",
     "Axis",
     "SweepSpec",
     "SweepUsageError",
+    "entry_axes",
     "load_sweep",
     "natural_unit",
     "parse_sweep",
 ]
 
-#: Numeric axes a sweep may vary (the model is the categorical axis ``model``).
+#: Numeric axes a sweep may vary (the model is the categorical axis ``model``), besides one
+#: per entry of each array parameter of the robot (:func:`entry_axes`: ``radii_0``, ...).
 AXES: tuple[str, ...] = ("Phi", "rho", "theta", "eps", "delta")
 MODES: tuple[str, ...] = ("evaluate", "optimise")
 KINDS: tuple[str, ...] = ("grid", "random")
@@ -56,8 +67,12 @@ DEFAULT_CHUNK: dict[str, int] = {"evaluate": 8192, "optimise": 256}
 FORMAT = 1
 
 EVALUATE_FIELDS: tuple[str, ...] = (
-    "drift", "power", "efficiency", "clearance", "min_arm", "drift_asymptotic", "feasible",
+    "drift", "power", "efficiency", "clearance", "min_arm", "drift_asymptotic", "rotation",
+    "angular_velocity", "circle_radius", "feasible",
 )  # fmt: skip
+#: The lab-frame fields of every sweep: rotation per period, mean angular velocity and the
+#: radius of the circle swum on (``inf`` for a straight swimmer).
+MOTION_FIELDS: tuple[str, ...] = ("rotation", "angular_velocity", "circle_radius")
 
 
 class SweepUsageError(Exception):
@@ -168,7 +183,7 @@ class SweepSpec:
             return EVALUATE_FIELDS
         o = self.base.objective
         names = ["value", "scaled_value", "drift", "power", "efficiency", "clearance"]
-        names += ["min_arm", "grad_norm", "steps", "converged", "theta", "beta"]
+        names += ["min_arm", *MOTION_FIELDS, "grad_norm", "steps", "converged", "theta", "beta"]
         names += [f"{g}_opt" for g in o.geometry]
         if phase_reference(self.base):
             names += ["value_asymptotic", "theta_asymptotic"]
@@ -191,7 +206,8 @@ class SweepSpec:
             grids = [a.grid() for a in self.axes]
             multi = np.unravel_index(index, tuple(len(g) for g in grids))
             return {a.name: g[i] for a, g, i in zip(self.axes, grids, multi, strict=True)}
-        return {a.name: a.sample(_uniform(self.seed, AXES.index(a.name), index)) for a in self.axes}
+        streams = _streams(self.base)
+        return {a.name: a.sample(_uniform(self.seed, streams[a.name], index)) for a in self.axes}
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[sweep]`` table with its defaults, the axes (grid values included)."""
@@ -209,6 +225,27 @@ class SweepSpec:
         text = json.dumps({"format": FORMAT, "sweep": self.to_dict(), "config": config},
                           sort_keys=True)  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def entry_axes(base: Config) -> dict[str, tuple[str, int]]:
+    """The axes ``<name>_<i>``, one per entry ``i`` of each array parameter of the base
+    config's robot (the steering V's ``radii_0 .. radii_2``, a chain's ``radii_i`` and
+    ``rest_lengths_i``), each mapped to its ``(parameter, i)``. A swept entry replaces entry
+    ``i`` of the parameter as the base robot holds it (normalised: the steering V's radii sum
+    to 3, a chain's to ``n``) and the robot normalises the array again: with the other entries
+    equal, it is the ratio of entry ``i`` to them."""
+    out: dict[str, tuple[str, int]] = {}
+    for name, value in build_robot(base).parameters().items():
+        if np.ndim(value) == 1:
+            out |= {f"{name}_{i}": (name, i) for i in range(np.shape(value)[0])}
+    return out
+
+
+def _streams(base: Config) -> dict[str, int]:
+    """The random stream of each axis: its index in :data:`AXES`, then the entry axes in
+    order (the same for every sweep of one robot)."""
+    names = (*AXES, *entry_axes(base))
+    return {name: k for k, name in enumerate(names)}
 
 
 def _splitmix64(x: np.ndarray) -> np.ndarray:
@@ -326,7 +363,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<sweep>") -> SweepSpec:
     if not isinstance(axes_raw, dict) or not axes_raw:
         raise t.error("axes", "must be a table [sweep.axes] naming at least one axis")
     at = _SweepTable(source, "sweep.axes", axes_raw)
-    at.check_keys((*AXES, "model"))
+    at.check_keys((*AXES, *entry_axes(base), "model"))
     models: tuple[str, ...] = (base.model.hydro,)
     if "model" in axes_raw:
         models = at.get_strings("model", MODELS)
