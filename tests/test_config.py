@@ -544,3 +544,15 @@ def test_expect_items_keep_the_documented_order():
 def test_shipped_configs_load(path):
     cfg = load_config(path)
     assert parse_config(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize(("kind", "rows"), [("v", 2), ("steering_v", 4), ("linear", 2)])
+def test_random_initial_stroke_has_one_row_per_shape_coordinate(tmp_path, kind, rows):
+    """``initial = "random"``: seeded standard normal coefficients, one row per shape
+    coordinate of the robot, each row scaled to unit mean square over its cos and sin."""
+    text = f'[robot]\nkind = "{kind}"\n[stroke]\ninitial = "random"\nmodes = 3\nseed = 7\n'
+    stroke = build_stroke(load_config(write(tmp_path, text)))
+    z = np.random.default_rng(7).standard_normal((2, rows, 3))
+    rms = np.sqrt(0.5 * np.sum(z[0] ** 2 + z[1] ** 2, axis=1))
+    np.testing.assert_array_equal(np.asarray(stroke.cos), z[0] / rms[:, None])
+    np.testing.assert_array_equal(np.asarray(stroke.sin), z[1] / rms[:, None])

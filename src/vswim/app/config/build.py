@@ -29,8 +29,8 @@ def build_stroke(cfg: Config) -> FourierStroke:
     (zero rows), like the ``"phase"`` and ``"harmonic"`` families of
     :class:`vswim.objectives.Problem`: for the steering V, ``l~1 = cos(tau + theta1)``,
     ``l~2 = cos(tau + theta1 - theta)`` with the angles held, the circle swimmer."""
-    cos, sin = cfg.stroke.coefficients()
     rows = len(build_robot(cfg).shape_names)
+    cos, sin = cfg.stroke.coefficients(rows)
     if cfg.stroke.initial == "harmonic" and rows > cos.shape[0]:
         pad = np.zeros((rows - cos.shape[0], cos.shape[1]))
         cos, sin = np.concatenate([cos, pad]), np.concatenate([sin, pad])

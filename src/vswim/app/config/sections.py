@@ -254,8 +254,11 @@ class StrokeConfig:
             return cls(eps, modes, initial, theta, theta1, seed)
         return cls(eps, modes, initial, None, None, seed)
 
-    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
-        """The Fourier coefficients ``(C, S)``, each of shape ``(2, K)`` (dimensionless)."""
+    def coefficients(self, rows: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """The Fourier coefficients ``(C, S)`` (dimensionless): as given (``"coefficients"``),
+        of shape ``(2, K)`` (``"harmonic"``: the first two shape coordinates), or ``(rows, K)``
+        random ones with unit mean square per row (``"random"``, for a robot of ``rows``
+        shape coordinates)."""
         k = self.modes
         if self.initial == "coefficients":
             return np.array(self.cos, dtype=float), np.array(self.sin, dtype=float)
@@ -265,7 +268,7 @@ class StrokeConfig:
             cos, sin = np.zeros((2, k)), np.zeros((2, k))
             cos[:, 0], sin[:, 0] = np.asarray(first.cos)[:, 0], np.asarray(first.sin)[:, 0]
             return cos, sin
-        z = np.random.default_rng(self.seed).standard_normal((2, 2, k))
+        z = np.random.default_rng(self.seed).standard_normal((2, rows, k))
         rms = np.sqrt(0.5 * np.sum(z[0] ** 2 + z[1] ** 2, axis=1))
         return z[0] / rms[:, None], z[1] / rms[:, None]
 
