@@ -2,6 +2,7 @@
 #   make run    optimises configs/default.toml (results in results/default)
 #   make test   runs the linters (ruff, mypy) and the test suite
 #   make bench  runs the performance benchmarks (table on stdout, benchmarks/results.json)
+#   make docs   builds the documentation site into site/ (offline; warnings are errors)
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,7 +10,7 @@ STAMP := $(VENV)/.installed
 CONFIG ?= configs/default.toml
 OUT ?= results/default
 
-.PHONY: run test test-all lint bench venv clean
+.PHONY: run test test-all lint bench docs venv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,10 +35,13 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/run.py
 
+docs: $(STAMP)
+	$(BIN)/python -m mkdocs build --strict --site-dir site
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests notebooks benchmarks
 	$(BIN)/mypy src
 	$(BIN)/ruff format --check src tests
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) results site .pytest_cache

@@ -169,7 +169,12 @@ def printed_efficiency(Phi, rho, delta, eps, theta) -> jax.Array:
 
 @needs_x64
 def linear_drift(
-    radii, delta, eps, stroke: FourierStroke, hydro: ModelLike = "oseen", rest_lengths=(1.0, 1.0)
+    radii: ArrayLike,
+    delta: ArrayLike,
+    eps: ArrayLike,
+    stroke: FourierStroke,
+    hydro: ModelLike = "oseen",
+    rest_lengths: ArrayLike | tuple[float, ...] = (1.0, 1.0),
 ) -> jax.Array:
     """Drift of the linear three-sphere robot at leading order in ``eps`` and ``delta``
     (units ``L omega``; Golestanian & Ajdari 2008).

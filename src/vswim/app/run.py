@@ -542,7 +542,8 @@ def run(
     Args:
         config: a validated config, or the path of a config file.
         out: the output folder (created if missing).
-        steps, starts: override ``[optimiser] steps`` and ``starts``.
+        steps: overrides ``[optimiser] steps``.
+        starts: overrides ``[optimiser] starts``.
         no_figures: draw no figures, whatever ``[output] figures`` says.
         resume: continue the interrupted run whose output folder this is, from its
             checkpoint (the config must be the same; ``steps``, ``starts`` and ``no_figures``
