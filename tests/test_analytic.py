@@ -105,7 +105,8 @@ def test_general_power_reduces_to_harmonic_W(theta):
 
 
 def test_linear_robot_equal_spheres_is_golestanian_ajdari():
-    # K = 7 a / (24 L^2) with a = (2/3) delta L, d = eps L: V = (7/36) eps^2 delta sin(theta).
+    # V0 = (K/2) d^2 omega sin(theta) with Golestanian & Ajdari's K = 7 a / (12 L^2), so
+    # K/2 = 7 a / (24 L^2); with a = (2/3) delta L, d = eps L: V = (7/36) eps^2 delta sin(theta).
     theta, eps, delta = 1.3, 0.01, 0.02
     v = analytic.linear_drift((2.0, 2.0, 2.0), delta, eps, vswim.harmonic_stroke(theta))
     assert float(v) == pytest.approx(7 / 36 * eps**2 * delta * np.sin(theta), rel=1e-14)
