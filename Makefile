@@ -3,6 +3,7 @@
 #   make test   runs the linters (ruff, mypy) and the test suite
 #   make bench  runs the performance benchmarks (table on stdout, benchmarks/results.json)
 #   make docs   builds the documentation site into site/ (offline; warnings are errors)
+#   make notebooks  opens notebooks/ in JupyterLab (right-click a .py: Open With > Notebook)
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -10,7 +11,7 @@ STAMP := $(VENV)/.installed
 CONFIG ?= configs/default.toml
 OUT ?= results/default
 
-.PHONY: run test test-all lint bench docs venv clean
+.PHONY: run test test-all lint bench docs notebooks venv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +35,10 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/run.py
+
+notebooks: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[notebooks]'
+	$(BIN)/jupyter lab notebooks
 
 docs: $(STAMP)
 	$(BIN)/python -m mkdocs build --strict --site-dir site

@@ -11,6 +11,7 @@ def resimulate(result: dict) -> vswim.SwimResult:
     cls = vswim.robots.get(r["kind"])  # the robot's keys, its optimised geometry included
     robot = cls.from_config({key: r[key] for key in cls.config_defaults()})
     stroke = vswim.FourierStroke(cos=np.array(s["cos"]), sin=np.array(s["sin"]))
-    return vswim.simulate(
-        robot, stroke, eps=result["eps"], hydro=result["hydro"], samples=result["samples"]
-    )
+    # the model's parameters (a wall's height) are in the config's [model] table
+    model = vswim.hydro.get(result["hydro"])
+    model = model.replace(**{k: result["config"]["model"][k] for k in model.parameter_names()})
+    return vswim.simulate(robot, stroke, eps=result["eps"], hydro=model, samples=result["samples"])

@@ -116,6 +116,7 @@ def test_linear_robot_equal_spheres_is_golestanian_ajdari():
 
 def test_unknown_model_is_named():
     with pytest.raises(
-        ValueError, match=r"hydro must be one of 'paper', 'oseen', 'rpy', got 'stokes'"
+        ValueError,
+        match=r"hydro must be one of 'paper', 'oseen', 'rpy', 'wall', 'blake', got 'stokes'",
     ):
         analytic.coupling("stokes")

@@ -67,8 +67,8 @@ def test_result_npz_holds_the_time_series(default_run):
     _, out = default_run
     result = json.loads((out / "result.json").read_text())
     with np.load(out / "result.npz") as npz:
-        for field in vswim.SwimResult._fields:
-            assert field in npz.files
+        for field in vswim.SwimResult._fields:  # the wall's fields only near a wall
+            assert (field in npz.files) == (field not in vswim.dynamics.BOUNDARY_FIELDS)
         n = result["samples"]
         assert npz["tau"].shape == (n,)
         assert npz["body_velocity"].shape == (n, 3)
@@ -195,6 +195,76 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
     assert main(["evaluate", str(DEFAULT), "--out", str(target)]) == 2
     assert "not a directory" in capsys.readouterr().err
     assert target.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("command", ["run", "evaluate", "sweep", "reproduce"])
+def test_out_under_a_file_exits_2_before_any_work(tmp_path, capsys, monkeypatch, command):
+    """``--out afile/sub``: refused in one line naming --out, before anything is computed."""
+    import vswim.app.run as run_module
+    import vswim.app.sweep.run as sweep_run
+    import vswim.paper.report as report
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("work started")
+
+    for module, name in [(run_module, "_optimise"), (run_module, "_simulate"),
+                         (sweep_run, "_compute"), (report, "write_report")]:  # fmt: skip
+        monkeypatch.setattr(module, name, no_work)
+    blocker = tmp_path / "afile"
+    blocker.write_text("keep me")
+    out = blocker / "sub"
+    config = ROOT / "configs" / "sweeps" / "paper_map.toml" if command == "sweep" else DEFAULT
+    argv = [command, *([] if command == "reproduce" else [str(config)]), "--out", str(out)]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    why = f"cannot be created: {str(blocker)!r} is not a directory"
+    assert captured.err == f"vswim: error: --out {str(out)!r} {why}\n"
+    assert blocker.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("value", ["-3", "abc", "0", "1.5", ""])
+@pytest.mark.parametrize("option", ["--steps", "--starts"])
+def test_steps_and_starts_refuse_every_bad_value_with_one_message(capsys, option, value):
+    # the optimiser takes at least one step (vswim.optimise.Optimiser: steps >= 1), and
+    # [optimiser] steps = 0 is refused the same way
+    assert main(["run", str(DEFAULT), f"{option}={value}"]) == 2
+    assert capsys.readouterr().err == (
+        f"vswim: error: argument {option}: must be an integer >= 1, got {value!r} "
+        "(see 'vswim run --help')\n"
+    )
+
+
+def test_optimiser_steps_0_in_a_config_is_refused_like_the_option(tmp_path, capsys):
+    config = tmp_path / "zero.toml"
+    config.write_text("[optimiser]\nsteps = 0\n")
+    assert main(["run", str(config), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"vswim: error: {config}: [optimiser] steps = 0: must be an integer >= 1\n"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["reproduce"], "docs"),
+        (["reproduce", "--quick"], "results/reproduce-quick"),  # never the committed docs/
+        (["reproduce", "--quick", "--out", "elsewhere"], "elsewhere"),
+    ],
+)
+def test_reproduce_quick_does_not_write_over_docs(tmp_path, monkeypatch, capsys, argv, expected):
+    import vswim.paper.report as report
+
+    calls = []
+
+    def record(directory, *, quick=False):
+        calls.append((Path(directory), quick))
+        return [Path(directory) / "reproduction.md"]
+
+    monkeypatch.setattr(report, "write_report", record)
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 0
+    assert calls == [(Path(expected), "--quick" in argv)]
+    assert capsys.readouterr().out == f"wrote {Path(expected) / 'reproduction.md'}\n"
 
 
 def test_starts_override_is_held_to_the_config_limit(tmp_path, capsys):

@@ -45,6 +45,7 @@ VARIANTS: dict[str, list[str]] = {
     "steer_turn.toml": ["--starts", "1", "--no-figures"],
     "steer_pose.toml": ["--starts", "1", "--no-figures"],
     "four_sphere_turn.toml": ["--steps", "3", "--starts", "2", "--no-figures"],
+    "wall_v.toml": ["--no-figures"],
 }
 
 
@@ -242,6 +243,26 @@ def test_steer_pose_reaches_its_target(run):
     assert "reached     pose = [" in stdout
 
 
+def test_wall_v_swims_slower_than_unbounded_and_reports_its_normal_forces(run):
+    """configs/wall_v.toml: the fastest V-robot at h = 0.5 L above a wall (docs/model.md §7)."""
+    _, _, stdout, result = run("wall_v.toml")
+    assert result["hydro"] == "wall" and result["config"]["model"]["height"] == 0.5
+    wall = result["wall"]
+    assert wall["height"] == 0.5 and len(wall["normal_force_max"]) == 3
+    assert 1e-5 < max(wall["normal_force_max"]) < 1e-3  # O(eps delta / h^2)
+    assert wall["wall_clearance"] == pytest.approx(0.5 - max(result["robot"]["physical_radii"]))
+    again = resimulate(result)
+    stroke = vswim.FourierStroke(cos=np.array(result["stroke"]["cos"]),
+                                 sin=np.array(result["stroke"]["sin"]))  # fmt: skip
+    robot = vswim.VRobot(result["robot"]["Phi"], result["robot"]["rho"], result["robot"]["delta"])
+    unbounded = vswim.simulate(robot, stroke, eps=result["eps"], hydro="rpy", samples=64)
+    assert 0.5 < float(again.drift) / float(unbounded.drift) < 0.9
+    assert np.max(np.abs(np.asarray(again.normal_force))) == max(wall["normal_force_max"])
+    # no closed form near a wall: the small-amplitude certificate of the exact solve instead
+    assert result["analytic"]["ratio"] == pytest.approx(1.0, abs=0.03)
+    assert "wall        height 0.5 L, normal force |F_n| <=" in stdout
+
+
 def test_same_config_and_seed_give_identical_files(run, tmp_path):
     _, first, _, _ = run("paper_phase.toml")
     argv = ["run", str(CONFIGS / "paper_phase.toml"), "--out", str(tmp_path), "--no-figures"]
@@ -263,7 +284,7 @@ def test_library_run_writes_what_the_command_writes(run, tmp_path):
     assert done.optimisation.best == expected["history"]["best_start"] and done.warnings == ()
 
 
-def test_failed_expectation_prints_failed_and_exits_0(tmp_path):
+def test_failed_expectation_prints_failed_exits_3_and_writes_the_result(tmp_path):
     text = (CONFIGS / "paper_phase.toml").read_text()
     text = text.replace("analytic_relative = [0, 5e-3]", "scaled_value = [0.5, 1e-3]")
     config = tmp_path / "wrong.toml"
@@ -271,8 +292,10 @@ def test_failed_expectation_prints_failed_and_exits_0(tmp_path):
     status, stdout, stderr = run_cli(
         ["run", str(config), "--out", str(tmp_path / "o"), "--no-figures"]
     )
-    assert status == 0
+    assert status == 3  # documented: vswim run --help, README
     assert "scaled_value" in stdout and "FAILED" in stdout
+    written = sorted(p.name for p in (tmp_path / "o").iterdir())
+    assert written == ["checkpoint.npz", "result.json", "result.npz"]
     assert "FAILED expectation [expect] scaled_value" in stderr
     checks = json.loads((tmp_path / "o" / "result.json").read_text())["expect"]
     assert checks["theta"]["ok"] is True
@@ -326,6 +349,7 @@ def test_run_help_is_complete(capsys):
         "checkpoint.npz", "SIGINT", "130", "[objective]", "[optimiser]",
         "[expect]", "drift", "reverse", "efficiency", "phase", "harmonic", "fourier", "fixed",
         "budget", "result.json", "result.npz", CONVERGENCE, *FIGURES, "FAILED", "exit status",
+        "3 an [expect] check failed", "compiling",
     ):  # fmt: skip
         assert word in text, word
 
@@ -340,7 +364,65 @@ def test_free_split_run_reports_its_gain_over_equal_amplitudes(run):
     )
     assert analytic["equal_split_value"] == pytest.approx(float(equal), rel=1e-12)
     assert analytic["gain_over_equal_split"] > 0
-    assert "free split gains +" in stdout
+    equal = analytic["equal_split_value"] / result["objective"]["scale"]
+    split = analytic["value"] / analytic["equal_split_value"] - 1
+    lines = stdout.splitlines()
+    start = lines.index(
+        "  vs equal    the paper's equal amplitudes (one mode, best theta, same norm, small "
+        f"amplitude): {equal:.7g};"
+    )
+    assert lines[start + 1 : start + 3] == [
+        "              this optimum (one mode, split free, eps = 0.1, simulated) is "
+        f"{analytic['gain_over_equal_split']:+.3%} above it;",
+        f"              the free split alone (one mode, small amplitude) is {split:+.3%} above it",
+    ]
+
+
+def test_finite_amplitude_summary_says_its_gain_comes_from_six_free_modes(run):
+    # the gain over equal amplitudes there is that of six free modes at eps = 0.3 (+142%), not
+    # of the split, which alone gains under 1% at small amplitude
+    _, _, stdout, result = run("finite_amplitude.toml")
+    analytic = result["analytic"]
+    gain = analytic["gain_over_equal_split"]
+    split = analytic["value"] / analytic["equal_split_value"] - 1
+    assert gain > 1.0 and 0 < split < 0.01
+    assert "free split gains" not in stdout
+    assert f"this optimum (6 free modes, eps = 0.3, simulated) is {gain:+.3%} above" in stdout
+    assert f"the free split alone (one mode, small amplitude) is {split:+.3%} above it" in stdout
+
+
+def test_a_run_that_stops_at_step_0_finishes(tmp_path):
+    # every start converged at its starting point (gradient norm below the tolerance): no
+    # step is taken, and the run still writes its results (the bar closes at 0 steps)
+    config = tmp_path / "done.toml"
+    config.write_text("[optimiser]\ntolerance = 1e3\nstarts = 2\n")
+    status, stdout, stderr = run_cli(
+        ["run", str(config), "--out", str(tmp_path / "o"), "--no-figures"], tty=True
+    )
+    assert status == 0, stderr
+    assert "optimising (compiling)" in stderr and "writing the results" in stderr
+    result = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert result["history"]["steps_taken"] == 0 and "0 steps" in stdout
+
+
+def test_progress_on_a_terminal_says_compiling_then_the_final_stages(tmp_path):
+    argv = ["run", str(CONFIGS / "paper_phase.toml"), "--out", str(tmp_path / "o"),
+            "--starts", "1"]  # fmt: skip
+    status, _, stderr = run_cli(argv, tty=True)
+    assert status == 0, stderr
+    stages = [
+        "optimising (compiling) [",  # before the first step is done
+        "optimising: ",  # the bar, from the first step on
+        "best V / (eps^2 delta) = ",
+        "simulating the optimum [",
+        "drawing the figures and writing the results [",
+    ]
+    where = [stderr.find(text) for text in stages]
+    assert -1 not in where and where == sorted(where), stderr
+    status, _, stderr = run_cli([*argv, "--no-figures"], tty=True)
+    assert status == 0 and "writing the results [" in stderr and "drawing" not in stderr
+    status, _, stderr = run_cli([*argv, "--no-figures"])  # not a terminal: no bar
+    assert (status, stderr) == (0, "")
 
 
 # --- a NaN in the objective is never a result ----------------------------------------------------

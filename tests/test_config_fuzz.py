@@ -97,7 +97,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "eps": FLOAT, "modes": INT, "initial": STR, "theta": FLOAT, "theta1": FLOAT,
         "seed": INT, "cos": MATRIX, "sin": MATRIX,
     },
-    "model": {"hydro": STR, "samples": INT},
+    "model": {"hydro": STR, "samples": INT, "height": FLOAT},
     "objective": {
         "kind": STR, "stroke": STR, "budget": STR, "amplitude": FLOAT, "power": FLOAT,
         "geometry": STRINGS, "Phi_bounds": PAIR, "rho_bounds": PAIR, "min_clearance": FLOAT,

@@ -438,7 +438,7 @@ STROKE = vswim.harmonic_stroke(1.0)
         (
             {"hydro": "stokeslet"},
             ValueError,
-            r"hydro must be one of 'paper', 'oseen', 'rpy', got 'stokeslet'",
+            r"hydro must be one of 'paper', 'oseen', 'rpy', 'wall', 'blake', got 'stokeslet'",
         ),
         ({"samples": 2}, ValueError, r"samples must be at least 2 K \+ 1 = 3"),
         ({"samples": 32.0}, TypeError, r"samples must be an integer"),

@@ -112,7 +112,8 @@ def test_rpy_tends_to_oseen_at_second_order():
 
 def test_unknown_model_is_named():
     with pytest.raises(
-        ValueError, match=r"hydro must be one of 'paper', 'oseen', 'rpy', got 'lamb'"
+        ValueError,
+        match=r"hydro must be one of 'paper', 'oseen', 'rpy', 'wall', 'blake', got 'lamb'",
     ):
         get("lamb").resistance_matrix(jnp.asarray(POSITIONS), jnp.asarray(RADII), 0.1)
 

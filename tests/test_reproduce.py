@@ -114,3 +114,14 @@ def test_reproduce_refuses_a_file_as_output(tmp_path, capsys):
     target.write_text("")
     assert main(["reproduce", "--out", str(target)]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_quick_phase_shift_claims_only_what_it_computed(regenerated):
+    """--quick computes one amplitude under one model: no law fitted through one point, and no
+    claim that the shift does not depend on the model."""
+    _, out, _, _ = regenerated
+    beyond = report.sections((out / report.REPORT).read_text())[report.BEYOND_HEADING]
+    (paragraph,) = [p for p in beyond.split("\n\n") if "Shift `theta* - pi/2`" in p]
+    assert "independent of the model" not in paragraph
+    assert "growing like `eps^2`" not in paragraph
+    assert "under the `rpy` model only" in paragraph

@@ -259,8 +259,9 @@ def test_curvature_map_is_the_curvature_over_the_grid(tmp_path):
     from vswim.app.plots import plot_curvature_map
 
     best = small_amplitude.best_at_power(robot, 1e-3, hydro="rpy", eps=0.2)
-    path = plot_curvature_map(
+    fig = plot_curvature_map(
         robot, "rpy", vswim.harmonic_stroke(np.pi / 2), 0.2, tmp_path / "c.png",
         optimum=best.stroke,
     )  # fmt: skip
-    assert path.stat().st_size > 10_000
+    assert (tmp_path / "c.png").stat().st_size > 10_000
+    assert fig._repr_png_().startswith(b"\x89PNG")  # a notebook draws it inline

@@ -300,11 +300,11 @@ def test_two_processes_give_the_one_process_result(tmp_path):
     described = json.loads((tmp_path / "two" / "sweep.json").read_text())
     assert described["run"]["processes"] == 2
     assert described["summary"] == one.description["summary"]
-    # chunk c (c + 1 in the progress lines) went to process c % 2
-    for i, (_, err) in enumerate(outs):
-        mine = [line for line in err.splitlines() if line.startswith(f"sweep [process {i}]")]
-        done = {int(line.split("chunk ")[1].split("/")[0]) - 1 for line in mine}
-        assert done == set(range(i, 5, 2))
+    # chunk c went to process c % 2: process 0 computed chunks 0, 2 and 4 (250 + 250 + 200
+    # of the 1200 points), process 1 the rest
+    assert described["run"]["points"] == 700 and described["run"]["chunks"] == 3
+    # stderr is not a terminal: no progress bar, no line per chunk
+    assert not any("sweep" in err or "points" in err for _, err in outs), outs
 
 
 def test_two_forced_cpu_devices_shard_each_chunk_and_agree_to_rounding(tmp_path):
@@ -494,7 +494,7 @@ def test_cli_sweep_writes_npz_json_and_maps_then_refuses_to_overwrite(tmp_path):
     out = tmp_path / "map"
     status, stdout, stderr = run_cli(["sweep", str(config), "--out", str(out)])
     assert status == 0, stderr
-    assert "points/s" in stderr and stderr.count("sweep [process 0]: chunk") == 3
+    assert stderr == ""  # not a terminal: no progress bar, no line per chunk
     assert "paper: max V / (eps^2 delta) = " in stdout
     for name in ("drift_map", "drift_ratio_map", "efficiency_map"):
         assert (out / f"{name}.png").read_bytes().startswith(PNG_SIGNATURE)
@@ -508,6 +508,21 @@ def test_cli_sweep_writes_npz_json_and_maps_then_refuses_to_overwrite(tmp_path):
     assert status == 2 and "--resume" in stderr and stderr.count("\n") == 1
     status, _, _ = run_cli(["sweep", str(config), "--out", str(out), "--resume", "--quiet"])
     assert status == 0
+
+
+def test_cli_sweep_progress_is_the_run_bar_on_a_terminal_and_quiet_silences_it(tmp_path):
+    axes = {"Phi": {"low": 0.5, "high": 2.6, "num": 12}, "rho": [0.1, 0.3, 1.0]}
+    config = _write_config(tmp_path / "bar.toml", _doc(axes, {"chunk": 12}))
+    status, _, stderr = run_cli(["sweep", str(config), "--out", str(tmp_path / "a"),
+                                 "--no-figures"], tty=True)  # fmt: skip
+    assert status == 0, stderr
+    assert "sweep (compiling)" in stderr  # before the first chunk is done
+    assert "point/s" in stderr and "36.0/36.0" in stderr and "3 chunk(s) of 3, paper" in stderr
+    assert "writing sweep.npz and the maps" in stderr
+    assert "chunk 1/3" not in stderr  # no line per chunk
+    status, _, stderr = run_cli(["sweep", str(config), "--out", str(tmp_path / "b"),
+                                 "--no-figures", "--quiet"], tty=True)  # fmt: skip
+    assert (status, stderr) == (0, "")
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,10 @@ the body origin) and ``J = db/dq``; with friction ``F = -R v`` the balance is
     P = -F . v = lambda . dq/dtau  (power delivered by the arms)
 
 solved here for any robot from its ``2n x 2n`` model matrix; a robot may bring a faster solve
-of its own (:meth:`vswim.robots.Robot.instantaneous`). Units as in docs/model.md §1.
+of its own (:meth:`vswim.robots.Robot.instantaneous`), taken for the models built pair by pair
+(:attr:`vswim.hydro.Model.pairwise`). A robot held in its plane near a wall also has normal
+forces, the multipliers of that constraint (:class:`vswim.hydro.NormalConstraint`). Units as in
+docs/model.md §1.
 """
 
 from __future__ import annotations
@@ -46,6 +49,12 @@ class Instant(NamedTuple):
             the motions the robot can make (:func:`vswim._linalg.smallest_pivot`; the V-robot's
             mirror-symmetric motions, the linear robot's axial ones, any motion otherwise):
             positive exactly when the model dissipates power for every such motion.
+        normal_forces: for a robot held in its plane near a wall, the normal friction forces
+            ``F_n`` on the spheres, shape ``(n,)`` (positive: the fluid pushes a sphere away
+            from the wall); ``None`` in unbounded fluid.
+        normal_velocities: the normal velocities the spheres would take if released with the
+            same in-plane forces, shape ``(n,)`` (positive: away from the wall); ``None`` in
+            unbounded fluid.
     """
 
     body_velocity: jax.Array
@@ -55,6 +64,8 @@ class Instant(NamedTuple):
     power: jax.Array
     drag: jax.Array
     definiteness: jax.Array
+    normal_forces: jax.Array | None = None
+    normal_velocities: jax.Array | None = None
 
 
 def rigid_modes(b: jax.Array) -> jax.Array:
@@ -71,11 +82,13 @@ def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: ModelLik
     """Solve the force- and torque-free motion of ``robot`` at shape ``q``, rate ``q_rate``.
 
     A robot with a faster solve of its own (:meth:`vswim.robots.Robot.instantaneous`: the
-    V-robot's mirror-symmetric closed form, the linear robot's axial system) takes it; any other
-    robot the general solve :func:`instantaneous_general`. Both give the same numbers.
+    V-robot's mirror-symmetric closed form, the linear robot's axial system) takes it under a
+    model built pair by pair (:attr:`vswim.hydro.Model.pairwise`); any other robot, or any
+    other model (a wall), the general solve :func:`instantaneous_general`. Both give the same
+    numbers.
     """
     model = hydro_models.get(hydro)
-    fast = robot.instantaneous(q, q_rate, model)
+    fast = robot.instantaneous(q, q_rate, model) if model.pairwise else None
     return fast if fast is not None else instantaneous_general(robot, q, q_rate, model)
 
 
@@ -85,11 +98,16 @@ def instantaneous_general(
     """Force- and torque-free motion of any planar robot from the full ``2n x 2n`` model matrix.
 
     Solves ``T^T R (T w + v_shape) = 0`` for ``w = (U_x, U_y, Omega)``, with ``R`` the model's
-    resistance, or the inverse of its mobility (:mod:`vswim.hydro`).
+    resistance, or the inverse of its mobility (:mod:`vswim.hydro`). Near a wall that is the
+    mobility of the spheres held in their plane, the Schur complement of their 3D mobility
+    (:meth:`vswim.hydro.Model.held_matrix`); the normal friction forces are then
+    ``F_n = -M_nn^-1 M_np F_p``, the normal velocities of the spheres released with the same
+    in-plane forces ``-M_np F_p``, and the definiteness is that of the 3D mobility (the pivots
+    of ``M_nn``, then those of the held mobility).
     """
     model = hydro_models.get(hydro)
     b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
-    matrix = model.coupling_matrix(b, robot.drag_radii(), robot.delta)
+    matrix, held = model.held_matrix(b, robot.drag_radii(), robot.delta)
     modes = rigid_modes(b)
     v_shape = v_shape.reshape(-1)
     # R [T | v_shape]: a product for the paper's resistance, a solve for a mobility
@@ -101,6 +119,11 @@ def instantaneous_general(
     v = modes @ w + v_shape
     _, pullback = jax.vjp(robot.body_positions, q)
     (j_t_f,) = pullback(forces.reshape(b.shape))
+    definiteness = smallest_pivot(matrix)
+    normal_forces = normal_velocities = None
+    if held is not None:
+        definiteness = jnp.minimum(smallest_pivot(held.mobility), definiteness)
+        normal_forces, normal_velocities = -(held.solved @ forces), -(held.coupling.T @ forces)
     return Instant(
         body_velocity=w,
         velocities=v.reshape(b.shape),
@@ -108,5 +131,7 @@ def instantaneous_general(
         multipliers=-j_t_f,
         power=-(forces @ v),
         drag=balance[0, 0],
-        definiteness=smallest_pivot(matrix),
+        definiteness=definiteness,
+        normal_forces=normal_forces,
+        normal_velocities=normal_velocities,
     )

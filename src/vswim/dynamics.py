@@ -36,6 +36,7 @@ from vswim.robots.base import Robot
 from vswim.stroke import FourierStroke, sample_times, synthesise
 
 __all__ = [
+    "BOUNDARY_FIELDS",
     "Instant",
     "ModelBreakdownError",
     "StrokeInfeasibleError",
@@ -81,6 +82,13 @@ class SwimResult(NamedTuple):
     model dissipates for every motion of the shape (see :class:`Instant`).
 
     Over the whole period: ``displacement`` of the body origin, ``(2,)``, and ``rotation``.
+
+    Near a wall (:data:`BOUNDARY_FIELDS`; ``None`` in unbounded fluid, docs/model.md §7):
+    ``normal_force``, ``(N, n)``, the normal friction force on each sphere of the robot held
+    in its plane (positive: the fluid pushes it away from the wall; the holding force is its
+    negative), and ``normal_velocity``, ``(N, n)``, the normal velocity each sphere would take
+    if released with the same in-plane forces (positive: away from the wall). ``clearance``
+    then also counts the gap between the wall and the sphere surfaces.
     """
 
     drift: jax.Array
@@ -101,14 +109,24 @@ class SwimResult(NamedTuple):
     definiteness: jax.Array
     displacement: jax.Array
     rotation: jax.Array
+    normal_force: jax.Array | None = None
+    normal_velocity: jax.Array | None = None
 
 
-def _clearance(robot: Robot, b: jax.Array) -> jax.Array:
+#: The fields of :class:`SwimResult` that only a model with a boundary (a wall) fills; they are
+#: ``None`` in unbounded fluid.
+BOUNDARY_FIELDS: tuple[str, ...] = ("normal_force", "normal_velocity")
+
+
+def _clearance(robot: Robot, b: jax.Array, model: Model) -> jax.Array:
     a = robot.physical_radii()
     gaps = [
         jnp.sqrt(jnp.sum((b[nu] - b[mu]) ** 2)) - a[nu] - a[mu]
         for nu, mu in itertools.combinations(range(b.shape[0]), 2)
     ]
+    wall = model.boundary_clearance(a)
+    if wall is not None:
+        gaps.append(wall)
     return jnp.min(jnp.stack(gaps))
 
 
@@ -188,12 +206,14 @@ def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: Model,
         instantaneous_power=inst.power,
         positions=positions,
         heading=heading,
-        clearance=jax.vmap(lambda x: _clearance(robot, x))(b),
+        clearance=jax.vmap(lambda x: _clearance(robot, x, hydro))(b),
         arm_lengths=jax.vmap(robot.arm_lengths)(shape.q),
         drag=inst.drag,
         definiteness=inst.definiteness,
         displacement=displacement,
         rotation=rotation,
+        normal_force=inst.normal_forces,
+        normal_velocity=inst.normal_velocities,
     )
 
 
@@ -223,7 +243,8 @@ def simulate(
             coordinate of the robot and ``K`` modes.
         eps: stroke amplitude ``eps >= 0`` (units of ``L`` for lengths, radians for angles).
         hydro: a :class:`vswim.hydro.Model` or the name of one (``"paper"``, ``"oseen"``,
-            ``"rpy"``).
+            ``"rpy"``, ``"wall"``, ``"blake"``; a name stands for the model with its default
+            parameters: ``vswim.hydro.Wall(height=0.5)`` for another height).
         samples: number ``N >= 2 K + 1`` of uniform phases per period. ``2 K + 1`` resolves
             the stroke, not the drift: the integrand ``U_x(q, dq/dtau)`` is a nonlinear
             function of the stroke with harmonics beyond ``K``, which alias onto the mean
@@ -232,7 +253,8 @@ def simulate(
 
     Raises:
         PrecisionError: JAX's x64 mode is off.
-        ValueError: an argument is out of range (the message names it).
+        ValueError: an argument is out of range (the message names it; ``height``: a wall
+            not below every sphere's surface).
         StrokeInfeasibleError: with concrete inputs, two spheres overlap or an arm length is
             non-positive at some sample.
         ModelBreakdownError: with concrete inputs, the model is not dissipative at some sample
@@ -275,6 +297,15 @@ def simulate(
                 f"robot.{name} must be a single value, got shape {jnp.shape(value)}; to simulate "
                 "a batch of robots, jax.vmap over them",
             )
+    for name, value in model.parameters().items():
+        if is_concrete(value) and jnp.ndim(value) != 0:
+            raise ParameterError(
+                name,
+                f"hydro.{name} must be a single value, got shape {jnp.shape(value)}; to simulate "
+                "a batch of models, jax.vmap over them",
+            )
+    if all(is_concrete(x) for x in jax.tree_util.tree_leaves((robot, model))):
+        model.check_spheres(robot.physical_radii())
     eps = as_float64("eps", eps)
     check_range("eps", eps, low=0.0, low_open=False)
     if eps.shape != ():
@@ -325,5 +356,5 @@ def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
             f"the {model.name!r} model is not dissipative for this robot and stroke at tau = "
             f"{float(result.tau[k]):.4g} (its matrix is not positive definite: smallest pivot "
             f"{margin[k]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
-            "its drift is meaningless; use hydro = 'rpy', a smaller delta or a wider V"
+            f"its drift is meaningless; {model.breakdown_hint}"
         )

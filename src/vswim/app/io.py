@@ -35,6 +35,7 @@ __all__ = [
     "NpzWriter",
     "npz_bytes",
     "open_atomic",
+    "output_folder_problem",
     "remove_stale_temporaries",
     "temporary_path",
     "write_atomic",
@@ -51,6 +52,21 @@ def temporary_path(path: str | os.PathLike[str]) -> Path:
     """A fresh temporary file name next to ``path``: ``.NAME.PID.XXXXXXXX.tmp``."""
     path = Path(path)
     return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def output_folder_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why ``path`` cannot be made an output folder, or ``None``: it, or the nearest of its
+    parents that exists, is not a directory (``afile`` and ``afile/sub`` alike). Checked
+    before any work, so that a run does not fail on its first write."""
+    path = Path(path)
+    for folder in (path, *path.parents):
+        if folder.exists():
+            if folder.is_dir():
+                return None
+            if folder == path:
+                return "exists and is not a directory"
+            return f"cannot be created: {str(folder)!r} is not a directory"
+    return None
 
 
 def _fsync_folder(folder: Path) -> None:

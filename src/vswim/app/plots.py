@@ -1,9 +1,14 @@
-"""Figures of one simulated period and of an optimisation, written as PNG files.
+"""Figures of one simulated period, of an optimisation and of a sweep.
 
 Each period figure takes a :class:`vswim.SwimResult` and the robot it was computed for, draws one
 figure with matplotlib's Agg renderer on a private :class:`matplotlib.figure.Figure` (pyplot and
-its global state are never used) and writes it atomically to ``path``, returning that path;
-:func:`plot_convergence` takes the per-step history of an optimisation instead.
+its global state are never used, so no backend is chosen) and returns it; given a ``path``, it
+also writes the figure atomically there as a PNG. :func:`plot_convergence` takes the per-step
+history of an optimisation instead. In a notebook the returned figure is drawn inline (it
+shows itself as the same PNG, whatever the backend):
+
+    fig = plots.plot_stroke_loop(result, robot)      # drawn inline when last in a cell
+    plots.plot_stroke_loop(result, robot, "loop.png")  # and written to loop.png
 
 Units: lengths in ``L`` (mean arm length), angles in radians, time in ``1/omega``
 (so one period is ``t = 2 pi``), velocities in ``L omega``, power in
@@ -22,11 +27,14 @@ from typing import Any, NamedTuple
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
-from matplotlib.figure import Figure
+from matplotlib.contour import ContourSet
+from matplotlib.figure import Figure, FigureBase
 from matplotlib.patches import Circle
+from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from vswim.app.io import write_atomic
@@ -41,6 +49,7 @@ __all__ = [
     "FIGURES",
     "TRAJECTORY",
     "SweepMark",
+    "label_contours",
     "plot_convergence",
     "plot_curvature_map",
     "plot_snapshots",
@@ -81,17 +90,46 @@ def _unit_groups(robot: Robot) -> list[list[int]]:
     return list(groups.values())
 
 
-def _new_figure(width: float, height: float) -> Figure:
-    fig = Figure(figsize=(width, height), layout="constrained")
+class _Figure(Figure):
+    """A :class:`~matplotlib.figure.Figure` that a notebook (IPython's display) draws as the
+    PNG that :func:`_save` writes, without pyplot and whatever the backend."""
+
+    def _repr_png_(self) -> bytes:
+        return _png(self)
+
+
+def _new_figure(width: float, height: float, caption: str | None = None) -> FigureBase:
+    """A ``width x height`` inch surface to draw on. With a ``caption`` (a run's parameters,
+    ``"; "``-separated) the figure grows by a grey caption under that surface, which is then
+    the upper :class:`~matplotlib.figure.SubFigure` (the title, legends and colour bars laid
+    out on it keep clear of the caption); :func:`_save` saves and returns the whole figure."""
+    lines = _wrap(caption, int(15 * width)) if caption else []
+    extra = (len(lines) * 1.3 * _CAPTION_SIZE + 8.0) / 72.0 if lines else 0.0  # inches
+    fig = _Figure(figsize=(width, height + extra), layout="constrained")
     FigureCanvasAgg(fig)
-    return fig
+    if not lines:
+        return fig
+    grid = fig.add_gridspec(2, 1, height_ratios=(height, extra), hspace=0.0)
+    body, foot = fig.add_subfigure(grid[0]), fig.add_subfigure(grid[1])
+    foot.text(0.5, 0.5, "\n".join(lines), ha="center", va="center", fontsize=_CAPTION_SIZE,
+              color="dimgrey")  # fmt: skip
+    return body
 
 
-def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
-    path = Path(path)
+def _png(fig: Figure) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=_DPI)
-    return write_atomic(path, buffer.getvalue(), durable=False)
+    return buffer.getvalue()
+
+
+def _save(fig: FigureBase, path: str | os.PathLike[str] | None) -> Figure:
+    """Write the figure of ``fig`` (a surface of :func:`_new_figure`) to ``path`` as a PNG
+    (atomically), unless ``path`` is ``None``; return that figure."""
+    root = fig if isinstance(fig, Figure) else fig.figure
+    assert isinstance(root, Figure)
+    if path is not None:
+        write_atomic(Path(path), _png(root), durable=False)
+    return root
 
 
 def _shown_length(text: str) -> int:
@@ -99,18 +137,27 @@ def _shown_length(text: str) -> int:
     return len(re.sub(r"\$\\?(\w+)\$", "x", text))
 
 
-def _title(fig: Figure, title: str, subtitle: str | None) -> None:
-    """Set the title; the subtitle is broken at its ``"; "`` separators to fit the width."""
-    if subtitle:
-        width = int(12 * fig.get_figwidth())
-        lines: list[str] = []
-        for part in subtitle.split("; "):
-            if lines and _shown_length(lines[-1]) + 2 + _shown_length(part) <= width:
-                lines[-1] += "; " + part
-            else:
-                lines.append(part)
-        title = "\n".join([title, *lines])
-    fig.suptitle(title, fontsize=11)
+def _wrap(text: str, width: int) -> list[str]:
+    """``text`` broken at its ``"; "`` separators into lines of about ``width`` characters."""
+    lines: list[str] = []
+    for part in text.split("; "):
+        if lines and _shown_length(lines[-1]) + 2 + _shown_length(part) <= width:
+            lines[-1] += "; " + part
+        else:
+            lines.append(part)
+    return lines
+
+
+#: Font size of the titles and of the captions (points).
+_TITLE_SIZE, _CAPTION_SIZE = 11.0, 8.5
+
+
+def _title(fig: FigureBase, title: str) -> None:
+    """Set the title: at most two lines, what the figure shows and its headline numbers (the
+    run's parameters go into the caption of :func:`_new_figure`)."""
+    if title.count("\n") > 1:
+        raise ValueError(f"a title has at most two lines: {title!r}")
+    fig.suptitle(title, fontsize=_TITLE_SIZE)
 
 
 def _period_ticks(ax) -> None:
@@ -124,16 +171,39 @@ def _closed(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x, x[:1]], axis=0)
 
 
+#: Phases at which :func:`_fourier_dense` draws a stroke (per period).
+_DENSE = 720
+
+
+def _fourier_dense(q: np.ndarray, points: int = _DENSE) -> np.ndarray:
+    """The trigonometric interpolant of ``N`` uniform samples ``q`` (shape ``(N, m)``) at
+    ``points`` uniform phases from ``t = 0``: for a Fourier stroke of ``K < N/2`` modes sampled
+    at ``N`` phases (:func:`vswim.stroke.synthesise`), the stroke itself, to rounding."""
+    n = q.shape[0]
+    if n >= points:
+        return q
+    spectrum = np.fft.rfft(q, axis=0)
+    if n % 2 == 0:  # the Nyquist term of N samples is shared by +-N/2: half of it at each
+        spectrum[n // 2] *= 0.5
+    return np.fft.irfft(spectrum, n=points, axis=0) * (points / n)
+
+
 def plot_stroke_loop(
-    result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
-) -> Path:
+    result: SwimResult,
+    robot: Robot,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    subtitle: str | None = None,
+) -> Figure:
     """The loop the stroke draws in shape space, ``(l, phi)`` or ``(l1, l2)`` (the first two
     shape coordinates of a robot with more; the title then says whether the others move).
 
-    Arrows show the direction of travel (increasing ``t``), a dot the shape at ``t = 0`` and a
-    cross the mean shape ``q0``. The title gives the signed area ``A = ∮ q_1 dq_2``
-    ``= 2 pi <q_1 dq_2/dt>`` (positive: counter-clockwise), which sets the drift at small
-    amplitude: in Stokes flow the displacement per period depends only on this loop.
+    The loop is the Fourier stroke drawn densely (:func:`_fourier_dense`, the trigonometric
+    interpolant of the ``N`` samples: the stroke itself, its ``K < N/2`` modes resolved), not a
+    polygon through the samples. Arrows show the direction of travel (increasing ``t``), a dot
+    the shape at ``t = 0`` and a cross the mean shape ``q0``. The title gives the signed area
+    ``A = ∮ q_1 dq_2 = 2 pi <q_1 dq_2/dt>`` (positive: counter-clockwise), which sets the drift
+    at small amplitude: in Stokes flow the displacement per period depends only on this loop.
     """
     q = np.asarray(result.shape)[:, :2]
     rate = np.asarray(result.shape_rate)[:, :2]
@@ -143,17 +213,19 @@ def plot_stroke_loop(
     sense = "counter-clockwise" if area > 0 else "clockwise" if area < 0 else "no area"
 
     area_unit = f"{u1}$^2$" if u1 == u2 else rf"{u1}$\cdot${u2}"
-    fig = _new_figure(7.0, 6.2)
+    fig = _new_figure(7.0, 6.2, subtitle)
     ax = fig.add_subplot()
-    loop = _closed(q)
-    ax.plot(loop[:, 0], loop[:, 1], color="tab:blue", lw=1.8, label=r"stroke $q(t)$")
-    n = q.shape[0]
-    step = max(1, n // 100)
+    dense = _fourier_dense(q)
+    loop = _closed(dense)
+    ax.plot(loop[:, 0], loop[:, 1], color="tab:blue", lw=1.8,
+            label=r"stroke $q(t)$ (arrows: direction of time)")  # fmt: skip
+    n = dense.shape[0]
+    step = max(1, n // 360)
     for j in (np.arange(8) * n + n // 2) // 8:
         ax.annotate(
             "",
-            xy=q[(j + step) % n],
-            xytext=q[j],
+            xy=dense[(j + step) % n],
+            xytext=dense[j],
             arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 1.5, "mutation_scale": 18},
         )
     ax.plot(*q[0], "o", color="tab:orange", ms=7, label=r"$t = 0$")
@@ -174,16 +246,19 @@ def plot_stroke_loop(
         where = f"projected on ({s1}, {s2}); {rest} {verb[0] if moving else verb[1]}"
     _title(
         fig,
-        f"Stroke loop {where} ({sense}, arrows: direction of time)\n"
+        f"Stroke loop {where} ({sense})\n"
         rf"signed area $\oint$ {s1} d{s2} = {area:.3g} {area_unit}",
-        subtitle,
     )
     return _save(fig, path)
 
 
 def plot_time_series(
-    result: SwimResult, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
-) -> Path:
+    result: SwimResult,
+    robot: Robot,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    subtitle: str | None = None,
+) -> Figure:
     """Shape coordinates, body velocity ``U_x`` and power over one period ``t in [0, 2 pi)``.
 
     The shape coordinates share a panel per unit, one line each.
@@ -201,7 +276,7 @@ def plot_time_series(
 
     groups = _unit_groups(robot)
     rows = len(groups) + 2
-    fig = _new_figure(7.5, 2.0 * rows + 1.0)
+    fig = _new_figure(7.5, 2.0 * rows + 1.0, subtitle)
     axes = fig.subplots(rows, 1, sharex=True)
     colours = ("tab:blue", "tab:green", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
     for ax, group in zip(axes, groups, strict=False):
@@ -251,7 +326,7 @@ def plot_time_series(
         ax.margins(y=0.25)  # room for the legends above the curves
         ax.grid(alpha=0.3)
         _period_ticks(ax)
-    _title(fig, "One period of the stroke: shape, body velocity and power", subtitle)
+    _title(fig, "One period of the stroke: shape, body velocity and power")
     return _save(fig, path)
 
 
@@ -275,16 +350,17 @@ def _swing(x: np.ndarray, scale: float) -> float:
 def plot_snapshots(
     result: SwimResult,
     robot: Robot,
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     snapshots: int = 8,
     subtitle: str | None = None,
-) -> Path:
+) -> Figure:
     """Snapshots of the robot in the lab frame over one period, coloured by time.
 
     Spheres are drawn with their physical radii ``a_nu = (2 delta / 3) R_nu`` (units of ``L``),
     arms as lines, and the paths of the spheres as black lines. The left panel shows the whole
-    robot, the others zoom onto the first sphere (the apex of the V-robot) and the last one.
+    robot (as wide as the robot's extent allows at equal scales, so that it is not mostly
+    empty), the others zoom onto the first sphere (the apex of the V-robot) and the last one.
     The net displacement per period, ``2 pi V``, is far smaller than the swing of the body
     (order ``eps``); the title gives both numbers. A collinear robot would draw every snapshot
     on one line, so each of its snapshots is shifted down (time runs downwards).
@@ -303,8 +379,21 @@ def plot_snapshots(
     cmap = mpl.colormaps[_PHASE_CMAP]
     idx = np.linspace(0, n, snapshots, endpoint=False).astype(int)
     zooms = (0, n_spheres - 1)
-    fig = _new_figure(13.0, 5.8)
-    axes = fig.subplots(1, 1 + len(zooms))
+    # the whole robot's panel as wide as what it draws (at equal scales) allows, so that it is
+    # not mostly empty; the zooms are square
+    whole = (
+        positions[idx]
+        - np.array([0.0, 0.25 if collinear else 0.0]) * np.arange(snapshots)[:, None, None]
+    )
+    pad = float(radii.max())
+    low, high = whole.min(axis=(0, 1)) - pad, whole.max(axis=(0, 1)) + pad
+    low, high = low - 0.06 * (high - low), high + 0.06 * (high - low)
+    aspect = float(np.clip((high[0] - low[0]) / (high[1] - low[1]), 0.3, 2.5))
+    size = np.maximum(high - low, [aspect * (high[1] - low[1]), 0.0])
+    size[1] = max(size[1], size[0] / aspect)
+    box = (0.5 * (low + high) - 0.5 * size, 0.5 * (low + high) + 0.5 * size)  # that aspect
+    fig = _new_figure(3.6 * (aspect + len(zooms)) + 2.2, 5.2, subtitle)
+    axes = fig.subplots(1, 1 + len(zooms), width_ratios=(aspect, *(1.0,) * len(zooms)))
     for ax, zoom in zip(axes, (None, *zooms), strict=True):
         # Shift per snapshot (collinear robots only): a few radii in a zoom, 0.25 L otherwise.
         spacing = 0.0 if not collinear else 0.25 if zoom is None else 3.0 * float(radii.max())
@@ -314,17 +403,17 @@ def plot_snapshots(
         drop = spacing * tau * snapshots / (2.0 * np.pi)
         for nu in range(n_spheres):
             ax.plot(positions[:, nu, 0], positions[:, nu, 1] - drop, color="black", lw=0.8,
-                    label="paths of the spheres" if nu == 0 else None)  # fmt: skip
-        ax.set_aspect("equal", adjustable="datalim" if zoom is None else "box")
+                    label="paths of the spheres" if nu == 0 and zoom is None else None)  # fmt: skip
+        ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel(r"lab-frame $x$ [$L$]")
         shift_note = f", shifted by -{spacing:.2g} per snapshot" if collinear else ""
         ax.set_ylabel(rf"lab-frame $y$ [$L$]{shift_note}")
-        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.xaxis.set_major_locator(MaxNLocator(5 if zoom is not None or aspect > 0.6 else 2))
         ax.grid(alpha=0.3)
         if zoom is None:
-            ax.autoscale_view()
+            ax.set_xlim(box[0][0], box[1][0])
+            ax.set_ylim(box[0][1], box[1][1])
             ax.set_title("whole robot", fontsize=10)
-            ax.legend(loc="upper right", fontsize=9)
             continue
         track = positions[:, zoom, :]
         lo, hi = track.min(axis=0), track.max(axis=0)
@@ -349,11 +438,12 @@ def plot_snapshots(
         ticks=np.pi * np.arange(5) / 2,
         shrink=0.8,
     ).ax.set_yticklabels(["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+    fig.legend(loc="outside lower center", fontsize=9)
     ratio = net / swing if swing > 0 else float("nan")
     if ratio < 0.05:
         comparison = (
             f"only {ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$: "
-            "the drift is invisible at this scale"
+            "invisible at this scale"
         )
     else:
         comparison = f"{ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$"
@@ -362,14 +452,12 @@ def plot_snapshots(
             rf"net displacement per period $|d|$ = {net:.3g} $L$ and rotation "
             rf"$\Delta\alpha$ = {float(result.rotation):.3g} rad"
         )
-        comparison = comparison.replace("the drift is", "they are")
     else:
         net_text = rf"net displacement per period $2\pi V$ = {net:.3g} $L$"
     _title(
         fig,
         f"Robot over one period in the lab frame ({snapshots} snapshots, spheres to scale)\n"
         f"{net_text}, {comparison}",
-        subtitle,
     )
     return _save(fig, path)
 
@@ -381,14 +469,13 @@ def write_figures(
     *,
     subtitle: str | None = None,
 ) -> list[Path]:
-    """Write all figures of :data:`FIGURES` into ``directory`` (which must exist)."""
+    """Write all figures of :data:`FIGURES` into ``directory`` (which must exist); return the
+    files written."""
     directory = Path(directory)
-    loop, series, snaps = (directory / name for name in FIGURES)
-    return [
-        plot_stroke_loop(result, robot, loop, subtitle=subtitle),
-        plot_time_series(result, robot, series, subtitle=subtitle),
-        plot_snapshots(result, robot, snaps, subtitle=subtitle),
-    ]
+    paths = [directory / name for name in FIGURES]
+    for draw, file in zip((plot_stroke_loop, plot_time_series, plot_snapshots), paths, strict=True):
+        draw(result, robot, file, subtitle=subtitle)
+    return paths
 
 
 #: A trajectory's circle is drawn whole up to this many times the extent of the path drawn;
@@ -397,8 +484,12 @@ _WHOLE_CIRCLE = 10.0
 
 
 def plot_trajectory(
-    traj: Trajectory, robot: Robot, path: str | os.PathLike[str], *, subtitle: str | None = None
-) -> Path:
+    traj: Trajectory,
+    robot: Robot,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    subtitle: str | None = None,
+) -> Figure:
     """The robot over ``M`` periods in the lab frame (:func:`vswim.trajectory`).
 
     The path of the body origin (sphere 0) is a black line; the robot is drawn, spheres to
@@ -415,7 +506,7 @@ def plot_trajectory(
     periods = poses.shape[0] - 1
     n = positions.shape[0] // periods
     cmap = mpl.colormaps[_PHASE_CMAP]
-    fig = _new_figure(7.5, 7.0)
+    fig = _new_figure(7.5, 7.0, subtitle)
     ax = fig.add_subplot()
     for k in range(periods):
         _draw_robot(ax, positions[k * n], radii, robot.arm_pairs, cmap(k / max(periods, 1)))
@@ -454,7 +545,6 @@ def plot_trajectory(
         f"{periods} periods in the lab frame: {motion}\n"
         rf"per period: rotation $\Delta\alpha$ = {float(traj.rotation):.3g} rad, "
         rf"displacement $|d|$ = {float(np.hypot(*d)):.3g} $L$",
-        subtitle,
     )
     return _save(fig, path)
 
@@ -469,10 +559,21 @@ def _stop_steps(loss: np.ndarray, grad_norm: np.ndarray) -> np.ndarray:
     return steps
 
 
+def _log_panel(ax, series: np.ndarray, empty: str) -> None:
+    """A log scale for ``series``, or (nothing positive to draw: a run that stops at its first
+    iterate, a start exactly at its optimum) a linear axis that says ``empty`` instead."""
+    if np.any(np.isfinite(series) & (series > 0)):
+        ax.set_yscale("log")
+        return
+    ax.set_yticks([])
+    ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+            color="dimgrey")  # fmt: skip
+
+
 def plot_convergence(
     objective: np.ndarray,
     grad_norm: np.ndarray,
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     best: int,
     converged: np.ndarray,
@@ -480,7 +581,7 @@ def plot_convergence(
     label: str,
     origins: Sequence[str] | None = None,
     subtitle: str | None = None,
-) -> Path:
+) -> Figure:
     """Convergence of every start of an optimisation, three panels against the step number.
 
     Args:
@@ -489,7 +590,7 @@ def plot_convergence(
             sign may be flipped).
         grad_norm: shape ``(steps + 1, B)``, the gradient norm of the scaled loss with respect
             to the unconstrained parameters.
-        path: the PNG file to write.
+        path: the PNG file to write (none without it: the figure is returned either way).
         best: index of the reported start (drawn thick).
         converged, failed: shape ``(B,)`` flags; each start's curve ends with a dot
             (converged), a cross (failed: frozen at its last feasible iterate) or a square
@@ -511,34 +612,40 @@ def plot_convergence(
     tiny = np.finfo(float).eps * max(abs(final), np.finfo(float).tiny)
     gap = np.where(gap > tiny, gap, np.nan)  # exactly the best value: not on a log scale
 
-    fig = _new_figure(8.0, 9.0)
+    fig = _new_figure(8.0, 9.0, subtitle)
     axes = fig.subplots(3, 1, sharex=True)
     colours = mpl.colormaps["tab10"]
     order = [b for b in range(n_starts) if b != best] + [best]  # best drawn on top
+    ends = ["x" if failed[b] else "o" if converged[b] else "s" for b in range(n_starts)]
     for b in order:
         end = stops[b] + 1
         is_best = b == best
         colour = "black" if is_best else colours(b % 10)
         origin = f", {origins[b]}" if origins is not None else ""
         name = f"start {b}{origin}" + (" (best, reported)" if is_best else "")
-        marker = "x" if failed[b] else "o" if converged[b] else "s"
+        marker = ends[b]
         style = {"color": colour, "lw": 2.4 if is_best else 1.2, "alpha": 1.0 if is_best else 0.8}
         for ax, series in zip(axes, (objective, gap, grad_norm), strict=True):
             ax.plot(steps[:end], series[:end, b], label=name if ax is axes[0] else None, **style)
             ax.plot(steps[end - 1], series[end - 1, b], marker, color=colour, ms=7, mfc="none")
     axes[0].set_ylabel(label)
     axes[0].axhline(final, color="black", ls=":", lw=1.0)
-    axes[1].set_yscale("log")
+    _log_panel(axes[1], gap, "every start is at the best final value at every step drawn")
     axes[1].set_ylabel(f"|{label} $-$ best final|")
-    axes[2].set_yscale("log")
+    _log_panel(axes[2], grad_norm, "the gradient is zero at every step drawn")
     axes[2].set_ylabel("gradient norm\n(unconstrained parameters)")
     axes[2].set_xlabel("optimiser step")
+    if n_iter == 1:  # every start stopped at step 0 (already optimal): one point each
+        axes[2].set_xlim(-0.5, 0.5)
+        axes[2].set_xticks([0])
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    markers = [
+        if n_iter > 1:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    markers = [  # only the ends that some start has
         axes[0].plot([], [], m, color="grey", mfc="none", label=text)[0]
         for m, text in (("o", "converged"), ("s", "step limit"), ("x", "failed"))
+        if m in ends
     ]
     handles, labels = axes[0].get_legend_handles_labels()
     curves = sorted(
@@ -561,7 +668,6 @@ def plot_convergence(
         fig,
         f"Convergence of {n_starts} start{'s' if n_starts > 1 else ''} "
         f"({n_conv} converged, {int(np.sum(failed))} failed): best final {label} = {final:.7g}",
-        subtitle,
     )
     return _save(fig, path)
 
@@ -586,6 +692,29 @@ class SweepMark(NamedTuple):
     label: str
     marker: str = "*"
     colour: str = "gold"
+
+
+def label_contours(ax: Axes, lines: ContourSet, fmt: str, *, margin: float = 0.04) -> None:
+    """Label the lines of ``lines`` (drawn on ``ax``, whose scales and limits are set), each
+    connected piece of each level once, at its point farthest from the edges of the axes, so
+    that no label is clipped by an edge; a piece that never comes ``margin`` (a fraction of the
+    axes) away from the edges is left unlabelled."""
+    to_axes = ax.transData + ax.transAxes.inverted()
+    points = []
+    for path in lines.get_paths():
+        vertices = np.asarray(path.vertices, dtype=float)
+        starts = [0] if path.codes is None else list(np.flatnonzero(path.codes == MplPath.MOVETO))
+        for a, b in zip(starts, [*starts[1:], len(vertices)], strict=True):
+            piece = vertices[a:b]
+            if piece.shape[0] < 2:
+                continue
+            where = to_axes.transform(piece)
+            inside = np.min(np.concatenate([where, 1.0 - where], axis=1), axis=1)
+            best = int(np.argmax(inside))
+            if inside[best] >= margin:
+                points.append((float(piece[best][0]), float(piece[best][1])))
+    if points:
+        ax.clabel(lines, fmt=fmt, fontsize=8, manual=points)
 
 
 def _pi_ticks(axis, lo: float, hi: float) -> None:
@@ -629,7 +758,7 @@ def plot_sweep_map(
     x: np.ndarray,
     y: np.ndarray,
     z: np.ndarray,
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     x_label: str,
     y_label: str,
@@ -644,14 +773,14 @@ def plot_sweep_map(
     zero: np.ndarray | None = None,
     zero_label: str | None = None,
     marks: Sequence[SweepMark] = (),
-) -> Path:
+) -> Figure:
     """A filled-contour map of ``z[j, i]`` at ``(x[i], y[j])`` with labelled contour lines.
 
     Args:
         x, y: the grid values of the two axes, increasing.
         z: the mapped quantity, shape ``(len(y), len(x))``; NaN where it is undefined
             (drawn grey, e.g. infeasible points).
-        path: the PNG file to write.
+        path: the PNG file to write (none without it: the figure is returned either way).
         x_label, y_label, z_label: axis and colour-bar labels (mathtext).
         title, subtitle: the figure's title lines.
         x_log, y_log: logarithmic axes.
@@ -663,7 +792,7 @@ def plot_sweep_map(
         marks: points to mark (the paper's extrema, the sweep's own).
     """
     x, y, z = (np.asarray(a, dtype=float) for a in (x, y, z))
-    fig = _new_figure(8.0, 6.4)
+    fig = _new_figure(8.0, 6.4, subtitle)
     ax = fig.subplots()
     ax.set_facecolor("0.82")
     finite = z[np.isfinite(z)]
@@ -686,7 +815,6 @@ def plot_sweep_map(
                    if zero is None or abs(v) > 1e-9 * span]  # fmt: skip
     lines = ax.contour(x, y, z, levels=line_levels, colors="k", linewidths=0.5)
     decimals = max(0, -math.floor(math.log10(float(levels[1] - levels[0]))))
-    ax.clabel(lines, fmt=f"%.{decimals}f", fontsize=8)
     if zero is not None:
         zero = np.asarray(zero, dtype=float)
         if np.nanmin(zero) < 0 < np.nanmax(zero):
@@ -706,19 +834,20 @@ def plot_sweep_map(
         _pi_ticks(ax.yaxis, float(y[0]), float(y[-1]))
     ax.set_xlim(x[0], x[-1])
     ax.set_ylim(y[0], y[-1])
+    label_contours(ax, lines, f"%.{decimals}f")
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     fig.colorbar(filled, ax=ax, label=z_label)
     if ax.get_legend_handles_labels()[0]:
         fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
-    _title(fig, title, subtitle)
+    _title(fig, title)
     return _save(fig, path)
 
 
 def plot_sweep_line(
     x: np.ndarray,
     curves: Sequence[tuple[np.ndarray, str]],
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     x_label: str,
     y_label: str,
@@ -728,27 +857,35 @@ def plot_sweep_line(
     x_angle: bool = False,
     reference: float | None = None,
     marks: Sequence[SweepMark] = (),
-) -> Path:
+    levels: Sequence[tuple[float, str]] = (),
+    y_log: bool = False,
+) -> Figure:
     """A one-axis sweep: each ``(y, label)`` of ``curves`` against ``x`` (NaN breaks a curve),
-    a dotted horizontal line at ``reference`` (e.g. 0 or 1) and the ``marks``."""
-    fig = _new_figure(8.0, 5.0)
+    a dotted horizontal line at ``reference`` (e.g. 0 or 1), a dashed labelled one at each
+    ``(value, label)`` of ``levels`` (a limit the curves tend to) and the ``marks``; ``y_log``
+    for a log-log plot of differences that decay."""
+    fig = _new_figure(8.0, 5.0, subtitle)
     ax = fig.subplots()
     for y, label in curves:
         ax.plot(x, y, lw=1.8, label=label)
     if reference is not None:
         ax.axhline(reference, color="k", ls=":", lw=1.0)
+    for value, label in levels:
+        ax.axhline(value, color="tab:red", ls="--", lw=1.2, label=label)
     for mark in marks:
         ax.plot(mark.x, mark.y, mark.marker, color=mark.colour, mec="k", ms=12, label=mark.label)
     if x_log:
         ax.set_xscale("log")
         _plain_log_labels(ax.xaxis, float(np.min(x)), float(np.max(x)))
+    if y_log:
+        ax.set_yscale("log")
     if x_angle:
         _pi_ticks(ax.xaxis, float(x[0]), float(x[-1]))
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=9)
-    _title(fig, title, subtitle)
+    _title(fig, title)
     return _save(fig, path)
 
 
@@ -756,7 +893,7 @@ def plot_sweep_scatter(
     x: np.ndarray,
     y: np.ndarray,
     c: np.ndarray,
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     x_label: str,
     y_label: str,
@@ -767,14 +904,14 @@ def plot_sweep_scatter(
     y_log: bool = False,
     centre: float | None = None,
     marks: Sequence[SweepMark] = (),
-) -> Path:
+) -> Figure:
     """A random sample: one dot per point at ``(x, y)`` coloured by ``c`` (NaN not drawn),
     on a diverging scale centred at ``centre`` or a sequential one."""
     x, y, c = (np.asarray(a, dtype=float) for a in (x, y, c))
     keep = np.isfinite(c)
     if centre is not None and keep.any() and not c[keep].min() < centre < c[keep].max():
         centre = None  # all on one side: a sequential scale shows more
-    fig = _new_figure(8.0, 5.8)
+    fig = _new_figure(8.0, 5.8, subtitle)
     ax = fig.subplots()
     if centre is not None:
         limit = _robust_limit(c, centre)
@@ -795,7 +932,7 @@ def plot_sweep_scatter(
     fig.colorbar(dots, ax=ax, label=c_label)
     if marks:
         fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
-    _title(fig, title, subtitle)
+    _title(fig, title)
     return _save(fig, path)
 
 
@@ -807,12 +944,12 @@ def plot_curvature_map(
     hydro: Any,
     stroke: FourierStroke,
     eps: float,
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | None = None,
     *,
     direction: str = "x",
     optimum: FourierStroke | None = None,
     title: str | None = None,
-) -> Path:
+) -> Figure:
     """The constraint-curvature map over the pair of shape coordinates where ``stroke``'s loop
     moves the robot most, with the loop (and the small-amplitude ``optimum``, if given) drawn
     on it; the colour is ``c . F_jk(q)`` (:func:`vswim.small_amplitude.curvature_map`), so a
@@ -840,7 +977,13 @@ def plot_curvature_map(
     values = small_amplitude.curvature_map(
         robot, (int(j), int(k)), (grid_j, grid_k), direction=direction, hydro=hydro
     )
-    fig = _new_figure(6.4, 5.4)
+    gain = {"x": "moves the robot along +x", "y": "moves the robot along +y",
+            "rotation": "turns the robot anticlockwise"}[direction]  # fmt: skip
+    caption = (
+        f"{robot.title}, {getattr(hydro, 'name', hydro)} model; other coordinates at rest; "
+        f"a loop run anticlockwise over red {gain}"
+    )
+    fig = _new_figure(6.4, 5.4, caption)
     ax = fig.add_subplot(1, 1, 1)
     limit = float(np.max(np.abs(values))) or 1.0
     mesh = ax.pcolormesh(
@@ -863,10 +1006,5 @@ def plot_curvature_map(
     ax.set_ylabel(f"{labels[k]} [{robot.shape_units[k]}]")
     ax.set_aspect("equal", adjustable="box")
     ax.legend(loc="upper right", fontsize=9)
-    _title(
-        fig,
-        title or f"Constraint curvature of the {what} over ({labels[j]}, {labels[k]})",
-        f"{robot.title}, {getattr(hydro, 'name', hydro)} model; other coordinates at rest; "
-        "anticlockwise over red moves +",
-    )
+    _title(fig, title or f"Constraint curvature of the {what} over ({labels[j]}, {labels[k]})")
     return _save(fig, path)

@@ -19,7 +19,7 @@ import numpy as np
 import optax
 
 import vswim
-from vswim import hydro, objectives
+from vswim import objectives
 from vswim.app.config import Config, build_robot
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.optimise import Failure, OptimisationResult
@@ -46,6 +46,7 @@ __all__ = [
     "run_payload",
     "units",
     "versions",
+    "wall_entry",
     "write_results",
 ]
 
@@ -82,6 +83,34 @@ def robot_entry(cfg: Config, robot: Robot) -> dict[str, Any]:
     entry["drag_radii"] = np.asarray(robot.drag_radii()).tolist()
     entry["physical_radii"] = np.asarray(robot.physical_radii()).tolist()
     return entry
+
+
+def wall_entry(cfg: Config, robot: Robot, result: vswim.SwimResult) -> dict[str, Any]:
+    """Near a wall (docs/model.md §7; nothing in unbounded fluid): the ``"wall"`` entry, with
+    the model's parameters (``height``, ``L``), the gap between the wall and the lowest surface
+    of the spheres of ``robot`` (``L``), and per sphere the period mean and the largest
+    magnitude of the normal force ``F_n`` that the fluid exerts on the held robot (positive:
+    away from the wall; units
+    ``6 pi eta R_char L omega``; the holding force is ``-F_n``) and of the normal velocity it
+    would take if released (positive: away from the wall, ``L omega``), and the period mean of
+    the net normal force."""
+    if result.normal_force is None or result.normal_velocity is None:
+        return {}
+    force, release = np.asarray(result.normal_force), np.asarray(result.normal_velocity)
+    model = cfg.model.model()
+    gap = model.boundary_clearance(robot.physical_radii())
+    return {
+        "wall": {
+            "model": cfg.model.hydro,
+            **dict(cfg.model.parameters),
+            "wall_clearance": None if gap is None else float(gap),
+            "normal_force_mean": force.mean(axis=0).tolist(),
+            "normal_force_max": np.abs(force).max(axis=0).tolist(),
+            "net_normal_force_mean": float(force.sum(axis=1).mean()),
+            "release_velocity_mean": release.mean(axis=0).tolist(),
+            "release_velocity_max": np.abs(release).max(axis=0).tolist(),
+        }
+    }
 
 
 def stroke_entry(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> dict[str, Any]:
@@ -150,7 +179,10 @@ def json_bytes(payload: Mapping[str, Any]) -> bytes:
 def result_arrays(
     cfg: Config, robot: Robot, stroke: vswim.FourierStroke, result: vswim.SwimResult
 ) -> dict[str, np.ndarray]:
-    arrays = {name: np.asarray(getattr(result, name)) for name in result._fields}
+    # the fields a model of unbounded fluid leaves None (vswim.dynamics.BOUNDARY_FIELDS) are
+    # written only where they are filled
+    arrays = {name: np.asarray(value) for name, value in result._asdict().items()
+              if value is not None}  # fmt: skip
     arrays |= {
         "drag_radii": np.asarray(robot.drag_radii()),
         "physical_radii": np.asarray(robot.physical_radii()),
@@ -180,7 +212,7 @@ def describe(cfg: Config, *, mathtext: bool = False) -> str:
         stroke = "stroke from given coefficients"
     return (
         f"{build_robot(cfg).describe(sym)}; {stroke}, K = {s.modes}, "
-        f"{sym['eps']} = {s.eps:.4g}; {m.hydro} hydrodynamics, {m.samples} samples"
+        f"{sym['eps']} = {s.eps:.4g}; {m.label()} hydrodynamics, {m.samples} samples"
     )
 
 
@@ -191,8 +223,15 @@ def describe(cfg: Config, *, mathtext: bool = False) -> str:
 
 def asymptotic_drift(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> tuple[float, str]:
     """Leading-order drift (units ``L omega``) for the configured robot, and its formula
-    (:meth:`vswim.robots.Robot.asymptotic_drift`; ``nan`` where none is known)."""
-    model = hydro.get(cfg.model.hydro)
+    (:meth:`vswim.robots.Robot.asymptotic_drift`; ``nan`` where none is known, and for a
+    model the closed forms of an unbounded fluid do not describe, :attr:`vswim.hydro.Model.
+    closed_forms`: a wall)."""
+    model = cfg.model.model()
+    if not model.closed_forms:
+        return math.nan, (
+            f"no closed form under {cfg.model.hydro!r} (those of docs/model.md §3 and §5 are "
+            "for unbounded fluid)"
+        )
     eps: Any = cfg.stroke.eps  # a float, as the closed forms take it
     value = robot.asymptotic_drift(eps, stroke, model)
     formula = robot.asymptotic_drift_formula(model)
@@ -334,7 +373,7 @@ def describe_run(
         stroke = "fixed stroke"
     return (
         f"{cfg.objective.kind} optimum: {robot.describe(sym)}{free}; {stroke}, "
-        f"{sym['eps']} = {cfg.stroke.eps:.4g}; {cfg.model.hydro} hydrodynamics, "
+        f"{sym['eps']} = {cfg.stroke.eps:.4g}; {cfg.model.label()} hydrodynamics, "
         f"{cfg.model.samples} samples"
     )
 
@@ -361,6 +400,7 @@ def evaluate_payload(
         "hydro": cfg.model.hydro,
         "samples": cfg.model.samples,
         **motion_entry(result),
+        **wall_entry(cfg, robot, result),
         "robot": robot_entry(cfg, robot),
         "stroke": stroke_entry(cfg, robot, stroke),
         "analytic": {"drift": asymptotic, "relative_difference": relative, "formula": formula},
@@ -437,6 +477,7 @@ def run_payload(
         "hydro": cfg.model.hydro,
         "samples": cfg.model.samples,
         **motion_entry(result),
+        **wall_entry(cfg, robot, result),
         "robot": robot_entry(cfg, robot) | {"optimised": list(problem.geometry)},
         "stroke": stroke_json,
         "history": history_entry(kind, opt, origins),

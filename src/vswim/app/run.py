@@ -47,7 +47,12 @@ from vswim.app.config import (
     build_stroke,
     load_config,
 )
-from vswim.app.io import npz_bytes, remove_stale_temporaries, write_atomic
+from vswim.app.io import (
+    npz_bytes,
+    output_folder_problem,
+    remove_stale_temporaries,
+    write_atomic,
+)
 from vswim.app.plots import (
     CONVERGENCE,
     CURVATURE,
@@ -131,7 +136,11 @@ class Progress(Protocol):
         """One more step: the best scaled objective so far and the starts still running."""
 
     def close(self) -> None:
-        """The optimisation stopped (finished, failed or interrupted)."""
+        """The optimisation stopped (finished, failed or interrupted).
+
+        A progress object may also have a method ``stage(text)``: :func:`run` then tells it,
+        after :meth:`close`, what it does next (``"simulating the optimum"``, ``"drawing the
+        figures"``, ...), for a status line."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -232,20 +241,21 @@ def _load(config: ConfigLike) -> tuple[Config, str]:
 
 
 def output_dir(cfg: Config, out: str | os.PathLike[str] | None) -> Path:
-    """``out``, or ``[output] dir`` when it is ``None``; an existing non-directory is a
-    :class:`UsageError`."""
+    """``out``, or ``[output] dir`` when it is ``None``; an existing non-directory, or a path
+    under one, is a :class:`UsageError`."""
     if out is not None and not out:
         raise UsageError("--out DIR must not be empty")
     path = Path(out) if out is not None else Path(cfg.output.dir)
-    if path.exists() and not path.is_dir():
+    problem = output_folder_problem(path)
+    if problem is not None:
         where = "--out" if out is not None else f"{cfg.source}: [output] dir"
-        raise UsageError(f"{where} {str(path)!r} exists and is not a directory")
+        raise UsageError(f"{where} {str(path)!r} {problem}")
     return path
 
 
 def _simulate(cfg: Config, robot: Robot, stroke: vswim.FourierStroke) -> vswim.SwimResult:
     return vswim.simulate(
-        robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
+        robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.model(), samples=cfg.model.samples
     )
 
 
@@ -601,7 +611,8 @@ def run(
             raise RunInterruptedError(signum, f"interrupted; {hint}") from None
     # the optimisation is finished and saved: the results are written whatever comes
     try:
-        return _write_run(cfg, config_file, folder, problem, origins, opt, request, warnings)
+        return _write_run(cfg, config_file, folder, problem, origins, opt, request, warnings,
+                          progress)  # fmt: skip
     except KeyboardInterrupt:
         message = "interrupted while writing the results; " + checkpointer.resume_hint()
         raise RunInterruptedError(signal.SIGINT, message) from None
@@ -672,6 +683,13 @@ def _optimise(
     return opt, tuple(warnings)
 
 
+def _stage(progress: Progress | None, text: str) -> None:
+    """Tell ``progress`` what the run does now, where it has a ``stage`` method."""
+    stage = getattr(progress, "stage", None)
+    if stage is not None:
+        stage(text)
+
+
 class _NoProgress:
     def start(self, *, done: int, total: int, starts: int, symbol: str) -> None:
         pass
@@ -692,11 +710,13 @@ def _write_run(
     opt: OptimisationResult,
     request: _Request,
     warnings: tuple[str, ...],
+    progress: Progress | None = None,
 ) -> RunResult:
     """Simulate the best start again, check ``[expect]``, write the results."""
     figures = cfg.output.figures and not request.no_figures
     kind = problem.objective
     robot, stroke = concrete(*objectives.decode(problem, opt.best_params))
+    _stage(progress, "simulating the optimum")
     try:
         result = _simulate(cfg, robot, stroke)
     except (ValueError, FloatingPointError) as err:  # StrokeInfeasibleError is a ValueError
@@ -741,5 +761,7 @@ def _write_run(
                 direction=direction, optimum=optimum,
             )  # fmt: skip
 
+    _stage(progress, "drawing the figures and writing the results" if figures
+           else "writing the results")  # fmt: skip
     _write(out, payload, arrays, draw if figures else None)
     return RunResult(cfg, out, names, payload, problem, robot, stroke, result, opt, warnings)

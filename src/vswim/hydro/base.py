@@ -11,24 +11,60 @@ an off-diagonal block
     (alpha I + beta n n^T) / |r|.
 
 A model is a small immutable pytree (:func:`vswim._pytree.pytree_dataclass`): its parameters,
-if it has any, are leaves that ``jit``, ``vmap`` and ``grad`` see; its class fixes the formulas.
-A new model is one module with a subclass of :class:`Model` decorated with :func:`register`.
+if it has any, are leaves that ``jit``, ``vmap`` and ``grad`` see (the wall's ``height``); its
+class fixes the formulas. A new model is one module with a subclass of :class:`Model` decorated
+with :func:`register`.
+
+What a model can do beyond its matrix is said by class attributes and hooks with defaults for
+spheres in unbounded fluid: :attr:`Model.pairwise` (its matrix is built pair by pair from
+:meth:`Model.self_coefficient` and :meth:`Model.pair_coefficients`, which the robots' fast
+solves use), :attr:`Model.closed_forms` (the small-amplitude closed forms of docs/model.md §3
+and §5 hold), :meth:`Model.held_matrix` (with the normal blocks of a 3D mobility whose spheres
+are held in their plane, :class:`NormalConstraint`), :meth:`Model.boundary_clearance` and
+:meth:`Model.check_spheres` (a boundary of the fluid the spheres must not cut).
 """
 
 from __future__ import annotations
 
 import abc
+import dataclasses
 import itertools
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, NamedTuple, TypeVar, cast
 
 import jax
 import jax.numpy as jnp
 
-from vswim._checks import ParameterTypeError
+from vswim._checks import ParameterError, ParameterTypeError
 from vswim._linalg import solve_small
 from vswim._registry import Registry
 
-__all__ = ["Mobility", "Model", "ModelLike", "get", "model_names", "register"]
+__all__ = [
+    "Mobility",
+    "Model",
+    "ModelLike",
+    "NormalConstraint",
+    "get",
+    "model_class",
+    "model_names",
+    "register",
+]
+
+
+class NormalConstraint(NamedTuple):
+    """The normal blocks of the 3D mobility of ``N`` spheres held in their plane by normal
+    forces (the multipliers of zero normal velocities; near a wall, docs/model.md §7).
+
+    Attributes:
+        coupling: ``M_pn``, shape ``(2N, N)``: in-plane velocities (sphere-major) of unit normal
+            forces; ``M_np = M_pn^T``.
+        mobility: ``M_nn``, shape ``(N, N)``: normal velocities of unit normal forces.
+        solved: ``M_nn^-1 M_np``, shape ``(N, 2N)``: with friction forces ``F_p`` in the plane,
+            the normal friction forces are ``F_n = -solved F_p``.
+    """
+
+    coupling: jax.Array
+    mobility: jax.Array
+    solved: jax.Array
 
 
 class Model(abc.ABC):
@@ -40,11 +76,25 @@ class Model(abc.ABC):
             the paper's printed coupling ``delta`` (so the asymptotic drift is ``coupling``
             times the paper's formula): 1 for ``paper``, 1/2 for the physical Oseen coupling.
         is_resistance: whether the defining matrix is a resistance (``True``) or a mobility.
+        pairwise: whether :meth:`coupling_matrix` is built pair by pair from
+            :meth:`self_coefficient` and :meth:`pair_coefficients` (spheres in unbounded
+            fluid). Only then do the robots' fast solves (:meth:`vswim.robots.Robot.
+            instantaneous`), which write those blocks out, apply; otherwise the general
+            ``2n x 2n`` solve of :mod:`vswim.balance` is taken.
+        closed_forms: whether the small-amplitude closed forms of an unbounded fluid
+            (docs/model.md §3, §5), times :attr:`coupling`, are this model's leading order.
+        breakdown_hint: what to change where the model is not dissipative (for messages).
+        far_field: the registered model this one tends to far from every boundary of the
+            fluid (``None`` for a model of unbounded fluid).
     """
 
     name: ClassVar[str]
     coupling: ClassVar[float]
     is_resistance: ClassVar[bool]
+    pairwise: ClassVar[bool] = True
+    closed_forms: ClassVar[bool] = True
+    breakdown_hint: ClassVar[str] = "use hydro = 'rpy', a smaller delta or a wider V"
+    far_field: ClassVar[str | None] = None
 
     @abc.abstractmethod
     def self_coefficient(self, drag_radius: jax.Array) -> jax.Array:
@@ -108,6 +158,52 @@ class Model(abc.ABC):
             return matrix
         return solve_small(matrix, jnp.eye(matrix.shape[0]))
 
+    # ---- what a model may add to its matrix ------------------------------------------------
+
+    def held_matrix(
+        self, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array
+    ) -> tuple[jax.Array, NormalConstraint | None]:
+        """:meth:`coupling_matrix`, and the :class:`NormalConstraint` of spheres held in their
+        plane by normal forces (near a wall), from one evaluation of the 3D mobility; ``None``
+        in unbounded fluid, where the plane is a plane of symmetry and no normal force arises.
+        Arguments as for :meth:`coupling_matrix`."""
+        return self.coupling_matrix(positions, drag_radii, delta), None
+
+    def boundary_clearance(self, physical_radii: jax.Array) -> jax.Array | None:
+        """The smallest gap (units of ``L``) between a sphere's surface (radii
+        ``physical_radii``) and a boundary of the fluid; ``None`` for unbounded fluid."""
+        del physical_radii
+        return None
+
+    def check_spheres(self, physical_radii: jax.Array) -> None:
+        """Raise :class:`~vswim._checks.ParameterError` (naming the model parameter) where the
+        spheres of radii ``physical_radii`` (units of ``L``, concrete) do not fit the fluid's
+        domain; nothing to check in unbounded fluid."""
+        del physical_radii
+
+    # ---- parameters -------------------------------------------------------------------------
+
+    def parameters(self) -> dict[str, jax.Array]:
+        """The model's parameters (its pytree leaves), by name; empty for most models."""
+        return {name: getattr(self, name) for name in self.parameter_names()}
+
+    @classmethod
+    def parameter_names(cls) -> tuple[str, ...]:
+        """The names of the model's parameters (the keys a config's ``[model]`` may give)."""
+        fields = dataclasses.fields(cast(Any, cls))
+        return tuple(f.name for f in fields if not f.metadata.get("static", False))
+
+    def replace(self, **values: Any) -> Model:
+        """This model with some of its parameters replaced (through the constructor, so
+        concrete values are checked; traced values pass through)."""
+        for name in values:
+            if name not in self.parameter_names():
+                has = ", ".join(self.parameter_names()) or "none"
+                raise ParameterError(
+                    name, f"the {self.name!r} model has no parameter {name!r} (it has {has})"
+                )
+        return type(self)(**(self.parameters() | values))
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
@@ -139,6 +235,16 @@ def register(cls: M) -> M:
 def model_names() -> tuple[str, ...]:
     """The names of the registered models, in the order they were registered."""
     return MODELS_BY_NAME.names()
+
+
+def model_class(name: str) -> type[Model]:
+    """The class of the model registered as ``name`` (its class attributes and parameter names
+    without building one).
+
+    Raises:
+        ParameterError: (parameter ``"hydro"``) an unknown name.
+    """
+    return MODELS_BY_NAME.get(name)
 
 
 def get(hydro: ModelLike) -> Model:

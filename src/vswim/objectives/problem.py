@@ -578,6 +578,12 @@ def asymptotic_reference(problem: Problem, robot: Robot) -> dict[str, Any] | Non
     (phase lag of mode 1) and ``"beta"`` (amplitude split). Leading order in ``eps`` and
     ``delta``, from the robot's :meth:`~vswim.robots.Robot.small_amplitude_optimum`; the
     geometry is taken as given (for co-design, pass the optimised robot: the reference is then
-    the best stroke at that geometry).
+    the best stroke at that geometry). Under a model the robots' closed forms do not describe
+    (:attr:`vswim.hydro.Model.closed_forms` false: a wall), the certificate of
+    :func:`vswim.small_amplitude.problem_optimum`, from the exact solve, whatever the robot.
     """
+    if not problem.hydro.closed_forms:
+        from vswim.small_amplitude import problem_optimum
+
+        return problem_optimum(problem, robot)
     return robot.small_amplitude_optimum(problem)

@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 
 from vswim import analytic
 from vswim.app.io import write_atomic
+from vswim.app.plots import label_contours
 from vswim.dynamics import simulate
 from vswim.objectives import Problem, decode, initial_parameters, random_parameters
 from vswim.optimise import Optimiser, optimise
@@ -190,24 +191,30 @@ def _u_map(path: Path, quick: bool) -> str:
     ax = fig.subplots()
     lim = 0.5
     filled = ax.contourf(P, R, u, levels=np.linspace(-lim, lim, 21), cmap="RdBu_r", extend="both")
-    lines = ax.contour(P, R, u, levels=np.arange(-0.4, 0.41, 0.1), colors="k", linewidths=0.5)
-    ax.clabel(lines, fmt="%.1f", fontsize=8)
+    # thin labelled lines every 0.1 but at 0, where the thick zero curve is drawn
+    levels = [k / 10 for k in range(-4, 5) if k != 0]
+    lines = ax.contour(P, R, u, levels=levels, colors="k", linewidths=0.5)
     ax.contour(P, R, u, levels=[0.0], colors="k", linewidths=2.2)
-    ax.plot([], [], "k", lw=2.2, label="U = 0 (direction of swimming reverses)")
-    ax.plot(*_FASTEST, "*", color="gold", mec="k", ms=16,
-            label=f"max U = 0.474 at Phi = pi/2, rho = {analytic.RHO_MAX_DRIFT:.4f}")  # fmt: skip
+    ax.plot([], [], "k", lw=2.2, label=r"$U = 0$: the direction of swimming reverses")
+    fastest = rf"max $U = 0.474$ at $\Phi = \pi/2$, $\rho = {analytic.RHO_MAX_DRIFT:.4f}$"
+    ax.plot(*_FASTEST, "*", color="gold", mec="k", ms=16, label=fastest)
+    reverse = r"min $U = -0.261$ at $\Phi = 0.6917$, $\rho = 1.654$, and its mirror"
     ax.plot([_REVERSE[0], np.pi - _REVERSE[0]], [_REVERSE[1]] * 2, "v", color="cyan", mec="k",
-            ms=11, label="min U = -0.261 at Phi = 0.6917, rho = 1.654, and its mirror")  # fmt: skip
+            ms=11, label=reverse)  # fmt: skip
     ax.set_yscale("log")
-    ax.set_xlabel(r"mean half-angle between the arms $\Phi$ [rad]")
+    ax.set_xlim(phi[0], phi[-1])
+    ax.set_ylim(rho[0], rho[-1])
+    label_contours(ax, lines, "%.1f")
+    ax.set_xlabel(r"mean half-angle between the arms $\Phi$ [rad] (from 0.2 to $\pi - 0.2$)")
     ax.set_ylabel(r"radius ratio $\rho = R_1 / R_0$")
-    ax.set_xticks([0.2, np.pi / 6, np.pi / 4, np.pi / 2, 3 * np.pi / 4, 5 * np.pi / 6, np.pi - 0.2])
-    ax.set_xticklabels(["0.2", r"$\pi/6$", r"$\pi/4$", r"$\pi/2$", r"$3\pi/4$", r"$5\pi/6$",
-                        r"$\pi - 0.2$"])  # fmt: skip
+    ticks = (1, 6 / 4, 2, 3, 4, 4.5, 5)  # multiples of pi/6, none crowding another
+    ax.set_xticks([k * np.pi / 6 for k in ticks])
+    ax.set_xticklabels([r"$\pi/6$", r"$\pi/4$", r"$\pi/3$", r"$\pi/2$", r"$2\pi/3$", r"$3\pi/4$",
+                        r"$5\pi/6$"])  # fmt: skip
     ax.legend(loc="lower center", fontsize=9, framealpha=0.9)
     fig.colorbar(filled, ax=ax, label=r"$U(\Phi, \rho) = V / (\varepsilon^2 \delta)$ (paper model)")
-    fig.suptitle("The paper's drift function U (eq. V): red swims forwards (+x), blue backwards",
-                 fontsize=11)  # fmt: skip
+    fig.suptitle(r"The paper's drift function $U$ (eq. V): red swims forwards ($+x$), blue "
+                 "backwards", fontsize=11)  # fmt: skip
     _save(fig, path)
     return (
         f"![U map](figures/{path.name})\n\n"
@@ -251,7 +258,9 @@ def _asymptotics(path: Path, quick: bool) -> str:
     fig = _figure(11.0, 4.6)
     axes = fig.subplots(1, 2)
     styles = {"paper": ("C3", "-", "o"), "oseen": ("C0", "--", "s"), "rpy": ("C2", ":", "^")}
-    label = {"paper": "paper (vs eps^2 delta U)", "oseen": "oseen (vs U/2)", "rpy": "rpy (vs U/2)"}
+    label = {"paper": r"paper (against $\varepsilon^2 \delta U$)",
+             "oseen": r"oseen (against $\varepsilon^2 \delta U / 2$)",
+             "rpy": r"rpy (against $\varepsilon^2 \delta U / 2$)"}  # fmt: skip
     for hydro in models:
         c, ls, mk = styles[hydro]
         for ax, x, y in zip(axes, (eps, deltas), ratio[hydro], strict=True):
@@ -331,8 +340,12 @@ def _phase_shift(path: Path, quick: bool) -> str:
         if hydro not in shift:
             continue
         ax.plot(eps, shift[hydro], mk, color=c, ms=7, label=f"{hydro}: optimiser")
-        ax.plot(fine, coef[hydro] * fine**2, color=c, lw=1,
-                label=rf"{hydro}: ${coef[hydro]:.3f}\,\varepsilon^2$")  # fmt: skip
+        if len(eps) > 1:  # a law through one point would show nothing
+            ax.plot(fine, coef[hydro] * fine**2, color=c, lw=1,
+                    label=rf"{hydro}: ${coef[hydro]:.3f}\,\varepsilon^2$")  # fmt: skip
+    if len(eps) == 1:  # one point: show it against zero, the paper's answer
+        ax.set_xlim(0.0, 1.1 * eps[-1])
+        ax.set_ylim(0.0, 1.3 * max(float(np.max(shift[h])) for h in models))
     ax.set_xlabel(r"stroke amplitude $\varepsilon$")
     ax.set_ylabel(r"optimal phase $\theta^* - \pi/2$ [rad]")
     ax.grid(alpha=0.3)
@@ -348,13 +361,24 @@ def _phase_shift(path: Path, quick: bool) -> str:
         for i, e in enumerate(eps)
     )
     fits = " and ".join(f"`{coef[h]:.2f} eps^2` (`{h}`)" for h in models)
+    values = [coef[h] for h in models]
+    if len(eps) > 1:
+        found = f"finds a shift growing like `eps^2`: about {fits}"
+    else:  # one amplitude: a ratio, not a law
+        found = f"finds at `eps = {eps[0]:g}` a shift of {fits}"
+    if len(models) > 1 and max(values) - min(values) <= 0.05 * max(abs(v) for v in values):
+        found += ", nearly independent of the model"
+    elif len(models) == 1:
+        found += f", under the `{models[0]}` model only"
+    if quick:
+        found += (" (`--quick`: the full report fits the `eps^2` law over seven amplitudes and "
+                  "compares two models)")  # fmt: skip
     return (
         f"![phase shift](figures/{path.name})\n\n"
         "The paper maximises the drift over the phase `theta` of its harmonic stroke and finds "
         "`theta = pi/2`; that holds as `eps -> 0` (and at `Phi = pi/2` by symmetry). At "
         '`Phi = 1.2`, `rho = 0.3` the optimiser (`Problem(stroke="phase")`, L-BFGS, 2 starts) '
-        f"finds a shift growing like `eps^2`: about {fits}, nearly independent of the model. "
-        f"Shift `theta* - pi/2` ({' / '.join(models)}): {rows}.\n"
+        f"{found}. Shift `theta* - pi/2` ({' / '.join(models)}): {rows}.\n"
     )
 
 

@@ -114,7 +114,10 @@ class Robot(abc.ABC):
     def instantaneous(self, q: jax.Array, q_rate: jax.Array, model: Model) -> Instant | None:
         """A faster solve of the force- and torque-free motion at shape ``q``, rate
         ``q_rate`` (see :func:`vswim.dynamics.instantaneous`), or ``None`` to use the general
-        ``2n x 2n`` solve. It must give the same numbers as the general solve."""
+        ``2n x 2n`` solve. It must give the same numbers as the general solve. Asked only under
+        a model built pair by pair (:attr:`vswim.hydro.Model.pairwise`: unbounded fluid), so it
+        may use :meth:`~vswim.hydro.Model.self_coefficient` and
+        :meth:`~vswim.hydro.Model.pair_coefficients`; near a wall the general solve is taken."""
         del q, q_rate, model
         return None
 

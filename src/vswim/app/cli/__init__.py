@@ -35,7 +35,7 @@ from collections.abc import Sequence  # noqa: E402
 import numpy as np  # noqa: E402
 
 import vswim  # noqa: E402
-from vswim.app.cli import evaluate, reproduce  # noqa: E402
+from vswim.app.cli import configs, evaluate, init, reproduce  # noqa: E402
 from vswim.app.cli import run as run_command  # noqa: E402
 from vswim.app.cli import sweep as sweep_command  # noqa: E402
 from vswim.app.cli._common import (  # noqa: E402
@@ -57,6 +57,8 @@ _COMMANDS = {
     "evaluate": evaluate,
     "reproduce": reproduce,
     "sweep": sweep_command,
+    "configs": configs,
+    "init": init,
 }
 
 __all__ = ["build_parser", "main"]
@@ -67,11 +69,12 @@ robot of the seed paper, and the linear three-sphere robot), in float64 JAX, and
 gradient-based optimisation of their strokes and geometry.
 
 A run is described by a TOML config file with sections [robot], [stroke], [model],
-[objective], [optimiser], [expect] and [output]; configs/*.toml list the keys with their
-meaning, and `python -m pydoc vswim.app.config` gives the full reference. Configs are checked
-strictly before any work starts: an unknown or misspelt key, a wrong type, a value out of
-range, an ill-posed optimisation problem or a stroke that makes spheres overlap is an error
-naming the file, section and key.
+[objective], [optimiser], [expect] and [output]; the example configs list the keys with their
+meaning (`vswim configs` lists them, `vswim init NAME [DIR]` copies one, wherever vswim is
+installed), and `python -m pydoc vswim.app.config` gives the full reference. Configs are
+checked strictly before any work starts: an unknown or misspelt key, a wrong type, a value
+out of range, an ill-posed optimisation problem or a stroke that makes spheres overlap is an
+error naming the file, section and key.
 
 Units throughout: lengths in L (mean arm length), time in 1/omega, velocities in L omega,
 powers in 6 pi eta R_char L^2 omega^2."""
@@ -82,9 +85,12 @@ examples:
   vswim run configs/paper_phase.toml --steps 20 --starts 2  # a quick variant
   vswim evaluate configs/default.toml --out results/eval    # simulate the initial stroke only
   vswim reproduce --out docs                                # the paper's claims, checked
+  vswim configs                                             # the example configs shipped
+  vswim init paper_phase runs/   # copies one to runs/paper_phase.toml, to run outside the repo
 
 Run `vswim COMMAND --help` for the options of a command.
-exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure."""
+exit status: 0 success, 2 usage or configuration error (nothing is written), 1 other failure,
+3 (vswim run) an [expect] check failed, the results written."""
 
 
 def _version_text() -> str:
@@ -119,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``vswim`` command line with ``argv`` (default ``sys.argv[1:]``); return the exit
     status: 0 on success, 2 for a usage or configuration error (one line on stderr, no file
-    written), 1 for any other failure, ``128 + N`` when signal ``N`` interrupted a run."""
+    written), 1 for any other failure, 3 when ``vswim run`` wrote its results but an
+    ``[expect]`` check failed, ``128 + N`` when signal ``N`` interrupted a run."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

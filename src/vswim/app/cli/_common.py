@@ -11,6 +11,7 @@ from typing import NoReturn
 from vswim.app.run import UsageError
 
 __all__ = [
+    "EXIT_EXPECT",
     "EXIT_FAILURE",
     "EXIT_OK",
     "EXIT_USAGE",
@@ -24,6 +25,8 @@ __all__ = [
 ]
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+#: ``vswim run``: the run finished and wrote its results, but an ``[expect]`` check failed.
+EXIT_EXPECT = 3
 
 
 class Parser(argparse.ArgumentParser):
@@ -39,23 +42,26 @@ def fail(message: str, status: int) -> int:
     return status
 
 
-def non_negative_int(text: str) -> int:
-    """An argparse type: an integer >= 0."""
+def _int_at_least(text: str, low: int) -> int:
+    """``text`` as an integer ``>= low``; anything else (not an integer, or too small) is one
+    message, the same for ``abc``, ``-3`` and ``0``."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+        value = None
+    if value is None or value < low:
+        raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    return _int_at_least(text, 0)
 
 
 def positive_int(text: str) -> int:
     """An argparse type: an integer >= 1."""
-    value = non_negative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
+    return _int_at_least(text, 1)
 
 
 def non_negative_float(text: str) -> float:

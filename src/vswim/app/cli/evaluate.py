@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -83,7 +85,8 @@ def command(args: argparse.Namespace) -> int:
     reference = done.payload["analytic"]
     asymptotic, relative = reference["drift"], reference["relative_difference"]
     if asymptotic is None or not math.isfinite(asymptotic):
-        analytic = [f"  asymptotic  no closed form is known for the {done.robot.title}"]
+        none = reference["formula"] or f"no closed form is known for the {done.robot.title}"
+        analytic = [f"  asymptotic  {none}"]
     else:
         rel = f"{relative:+.3e}" if relative is not None else "undefined (asymptotic drift is 0)"
         analytic = [
@@ -97,12 +100,31 @@ def command(args: argparse.Namespace) -> int:
                 f"  run         {describe(done.config)}",
                 *period_lines(done.result, done.robot),
                 *turning_lines(done.result),
+                *wall_lines(done.payload),
                 *analytic,
                 f"  wrote       {done.out}/: {', '.join(done.files)}",
             ]
         )
     )
     return EXIT_OK
+
+
+def wall_lines(payload: Mapping[str, Any]) -> list[str]:
+    """Near a wall (result.json's ``"wall"`` entry): the height, the largest normal force on
+    a held sphere and the mean normal velocities of the released spheres; nothing in unbounded
+    fluid."""
+    wall = payload.get("wall")
+    if wall is None:
+        return []
+    force, release = (np.asarray(wall[k]) for k in ("normal_force_max", "release_velocity_mean"))
+    height = f"height {wall['height']:.4g} L, " if "height" in wall else ""
+    return [
+        f"  wall        {height}normal force |F_n| <= {float(np.max(force)):.3e} "
+        f"(6 pi eta R_char L omega; + pushes away from the wall)",
+        "              released, the spheres would move normally at mean "
+        + ", ".join(f"{u:+.3e}" for u in release)
+        + " L omega (+ away from the wall)",
+    ]
 
 
 def turning_lines(result: vswim.SwimResult) -> list[str]:

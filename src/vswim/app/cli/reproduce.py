@@ -6,8 +6,13 @@ import argparse
 from pathlib import Path
 
 from vswim.app.cli._common import EXIT_FAILURE, EXIT_OK, UsageError, fail
+from vswim.app.io import output_folder_problem
 
-__all__ = ["DESCRIPTION", "EPILOG", "add_arguments", "command"]
+__all__ = ["DESCRIPTION", "EPILOG", "OUT", "QUICK_OUT", "add_arguments", "command"]
+
+#: Where the report goes without ``--out``: the committed docs/, or for ``--quick`` (coarse
+#: figures that must not replace them) a folder of its own.
+OUT, QUICK_OUT = "docs", "results/reproduce-quick"
 
 #: One line for ``vswim --help``.
 SUMMARY = (
@@ -32,10 +37,12 @@ Files written to DIR (each atomically; reproduction.md last):
   figures/split_efficiency.png best efficiency with the amplitude split free
   figures/fourier_stroke.png   an optimal 4-mode stroke at eps = 0.3 (not under --quick)"""
 
-EPILOG = """\
+EPILOG = f"""\
 examples:
   vswim reproduce                      # writes docs/reproduction.md and docs/figures/
-  vswim reproduce --out /tmp/r --quick # a quick variant (about a minute on 2 cores)
+  vswim reproduce --quick              # a quick variant (about a minute on 2 cores) in
+                                       # {QUICK_OUT}/, never over the committed docs/
+  vswim reproduce --out /tmp/r --quick
 
 exit status: 0 success, 2 usage error, 1 other failure (e.g. the directory cannot be written)."""
 
@@ -43,7 +50,9 @@ exit status: 0 success, 2 usage error, 1 other failure (e.g. the directory canno
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``vswim reproduce``."""
     parser.add_argument(
-        "--out", metavar="DIR", default="docs", help="output directory (default: docs)"
+        "--out",
+        metavar="DIR",
+        help=f"output directory (default: {OUT}; with --quick: {QUICK_OUT})",
     )
     parser.add_argument(
         "--quick",
@@ -57,11 +66,12 @@ def command(args: argparse.Namespace) -> int:
     """``vswim reproduce``: :func:`vswim.paper.report.write_report`, then the files written."""
     from vswim.paper.report import write_report
 
-    if not args.out:
+    if args.out is not None and not args.out:
         raise UsageError("--out DIR must not be empty")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    out = Path(args.out if args.out is not None else QUICK_OUT if args.quick else OUT)
+    problem = output_folder_problem(out)
+    if problem is not None:
+        raise UsageError(f"--out {str(out)!r} {problem}")
     try:
         written = write_report(out, quick=args.quick)
     except OSError as err:

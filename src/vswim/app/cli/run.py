@@ -8,12 +8,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from vswim import objectives, robots
 from vswim.app import checkpoint
-from vswim.app.cli._common import EXIT_OK, add_output_options, non_negative_float, positive_int
-from vswim.app.cli.evaluate import FILES
+from vswim.app.cli._common import (
+    EXIT_EXPECT,
+    EXIT_OK,
+    add_output_options,
+    non_negative_float,
+    positive_int,
+)
+from vswim.app.cli._progress import Bar
+from vswim.app.cli.evaluate import FILES, wall_lines
 from vswim.app.config import Config
 from vswim.app.plots import CONVERGENCE
 from vswim.app.results import efficiency_formula
@@ -48,11 +53,12 @@ written are exactly what simulate gives for the written robot and stroke.
 
 The objective is scaled to natural units: V / (eps^2 delta) for drift and reverse,
 E / (eps^2 delta^2) for efficiency, dalpha / eps^2 for rotation, the pose error over
-M eps^2 delta, the arc length per period over eps^2 delta for circle. Progress (best
-scaled objective, starts still running) is shown on stderr when it is a terminal. [expect]
-lists reference values [value, atol] (Phi, rho, theta, scaled_value, analytic_relative) that
-the run checks: a failed check prints a FAILED line and is recorded in result.json, but the
-exit status stays 0.
+M eps^2 delta, the arc length per period over eps^2 delta for circle. Progress is shown
+on stderr when it is a terminal: "compiling" until the first step is done, then the best
+scaled objective and the starts still running, then the final simulation and the figures.
+[expect] lists reference values [value, atol] (Phi, rho, theta, scaled_value,
+analytic_relative) that the run checks: a failed check prints a FAILED line, is recorded in
+result.json (ok: false) with every file still written, and makes the exit status 3.
 
 Files written to DIR (each atomically: a partial file is never left behind):
   result.json      the objective and its budget (and its options and what it reached), value
@@ -90,10 +96,11 @@ examples:
 
 The same config and seed give a byte-identical result.json (it holds no timestamps), also
 when the run was interrupted (Ctrl-C, SIGTERM or even SIGKILL) and resumed.
-exit status: 0 success (also when an [expect] check fails: look for FAILED), 2 usage or
-configuration error (nothing is written; also a --resume whose checkpoint is missing or was
-written for another config), 1 other failure (e.g. no feasible starting point, or every start
-failed), 130 interrupted by SIGINT (143: SIGTERM) after saving a checkpoint."""
+exit status: 0 success, 3 an [expect] check failed (the results are written; look for
+FAILED), 2 usage or configuration error (nothing is written; also an --out under a file, or a
+--resume whose checkpoint is missing or was written for another config), 1 other failure
+(e.g. no feasible starting point, or every start failed), 130 interrupted by SIGINT (143:
+SIGTERM) after saving a checkpoint."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -129,30 +136,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 class _Progress:
-    """A tqdm bar on stderr (quiet unless stderr is a terminal), advanced once per step."""
+    """The progress bar on stderr (:class:`~vswim.app.cli._progress.Bar`: shown only when
+    stderr is a terminal), advanced once per step; "compiling" until the first step is done,
+    then a line for the final simulation and the figures."""
+
+    bar: Bar | None = None
 
     def start(self, *, done: int, total: int, starts: int, symbol: str) -> None:
         self.starts, self.symbol = starts, symbol
-        self.bar = tqdm(
-            total=total, desc="optimising", unit="step", file=sys.stderr, disable=None,
-            dynamic_ncols=True,
-        )  # fmt: skip
-        if done:
-            self.bar.update(done)
+        self.bar = Bar(desc="optimising", waiting="compiling", unit="step", total=total,
+                       done=done)  # fmt: skip
 
     def update(self, best: float, active: int) -> None:
-        self.bar.set_postfix_str(
-            f"best {self.symbol} = {best:.8g}, {active}/{self.starts} starts running",
-            refresh=False,
+        assert self.bar is not None
+        self.bar.update(
+            postfix=f"best {self.symbol} = {best:.8g}, {active}/{self.starts} starts running"
         )
-        self.bar.update(1)
 
     def close(self) -> None:
         """End the bar; when every start stopped early, at 100% of the steps taken."""
-        if self.bar.n < (self.bar.total or 0):
-            self.bar.total = self.bar.n
-            self.bar.refresh()
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.finish_bar()
+
+    def stage(self, text: str) -> None:
+        """What the run does after the optimisation (simulating, drawing, writing)."""
+        if self.bar is not None:
+            self.bar.stage(text)
+
+    def end(self) -> None:
+        """The run is over (written, failed or interrupted)."""
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _warn(text: str) -> None:
@@ -162,21 +176,26 @@ def _warn(text: str) -> None:
 def command(args: argparse.Namespace) -> int:
     """``vswim run``: :func:`vswim.app.run.run` with a progress bar, checkpoints and signal
     handling, then the summary on stdout and a ``FAILED`` line on stderr for each failed
-    ``[expect]`` check."""
-    done = run(
-        args.config,
-        args.out,
-        steps=args.steps,
-        starts=args.starts,
-        no_figures=args.no_figures,
-        resume=args.resume,
-        checkpoint_every=args.checkpoint_every,
-        progress=_Progress(),
-        warn=_warn,
-        handle_signals=True,
-    )
+    ``[expect]`` check; the exit status is :data:`EXIT_EXPECT` (3) when one failed."""
+    progress = _Progress()
+    try:
+        done = run(
+            args.config,
+            args.out,
+            steps=args.steps,
+            starts=args.starts,
+            no_figures=args.no_figures,
+            resume=args.resume,
+            checkpoint_every=args.checkpoint_every,
+            progress=progress,
+            warn=_warn,
+            handle_signals=True,
+        )
+    finally:
+        progress.end()
     _print_summary(args.config, done.config, done.problem, done.payload, done.out)
-    return EXIT_OK
+    failed = any(not check["ok"] for check in done.payload["expect"].values())
+    return EXIT_EXPECT if failed else EXIT_OK
 
 
 def _shown(value: Any) -> str:
@@ -196,6 +215,28 @@ def _objective_lines(entry: Mapping[str, Any]) -> list[str]:
             text = ", ".join(f"{k} = {_shown(v)}" for k, v in entry[key].items())
             lines.append(f"  {label:<11} {text}")
     return lines
+
+
+def _gain_lines(problem: objectives.Problem, payload: Mapping[str, Any]) -> list[str]:
+    """What the optimum gains over the paper's equal amplitudes, saying what is compared: the
+    simulated optimum (its modes, at its eps) and, apart, the free split alone at small
+    amplitude (the analytic optimum), each against one mode with equal amplitudes, the best
+    phase, the same coefficient norm, at small amplitude."""
+    ref = payload["analytic"]
+    equal = ref["equal_split_value"] / payload["objective"]["scale"]
+    split = ref["value"] / ref["equal_split_value"] - 1.0
+    modes = len(payload["stroke"]["cos"][0])
+    if problem.stroke == "harmonic":
+        what = "one mode, split free"
+    else:
+        what = f"{modes} free mode{'s' if modes > 1 else ''}"
+    return [
+        f"  vs equal    the paper's equal amplitudes (one mode, best theta, same norm, small "
+        f"amplitude): {equal:.7g};",
+        f"              this optimum ({what}, eps = {payload['eps']:.4g}, simulated) is "
+        f"{ref['gain_over_equal_split']:+.3%} above it;",
+        f"              the free split alone (one mode, small amplitude) is {split:+.3%} above it",
+    ]
 
 
 def _print_summary(
@@ -250,6 +291,7 @@ def _print_summary(
             f"d = ({dx:.6e}, {dy:.6e}) L",
             f"  circle      radius |d| / (2 |sin(dalpha / 2)|) = {payload['circle_radius']:.6e} L",
         ]
+    lines += wall_lines(payload)
     ref = payload["analytic"]
     if ref is not None:
         rel = ref["relative_difference"]
@@ -264,11 +306,7 @@ def _print_summary(
                 f"(analytic theta = {ref['theta']:.9g})"
             )
         if "gain_over_equal_split" in ref:
-            equal = ref["equal_split_value"] / payload["objective"]["scale"]
-            lines.append(
-                f"              free split gains {ref['gain_over_equal_split']:+.3%} over the "
-                f"paper's equal amplitudes ({equal:.7g} at the same norm, small amplitude)"
-            )
+            lines += _gain_lines(problem, payload)
     for key, check in payload["expect"].items():
         got = check["got"]
         got_text = f"{got:.7g}" if got is not None else "unavailable"

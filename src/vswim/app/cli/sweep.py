@@ -11,11 +11,13 @@ usage error (exit status 2, reported by the caller).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
+import jax
+
 from vswim.app.cli._common import non_negative_int, positive_int
+from vswim.app.cli._progress import Bar
 from vswim.app.sweep import (
     ChunkReport,
     SweepResult,
@@ -54,8 +56,9 @@ CONFIG is a vswim config (the base point: [robot], [stroke], [model], [objective
 [optimiser], [output]) with a [sweep] table:
   [sweep]  mode = "evaluate" | "optimise"; kind = "grid" | "random"; points, seed (random);
            chunk (default 8192 evaluate, 256 optimise)
-  [sweep.axes]  Phi, rho, theta, eps, delta = [values...] or {low, high, num, scale =
-           "linear" | "log"} (random: {low, high, scale}); model = ["paper", "oseen", "rpy"]
+  [sweep.axes]  Phi, rho, theta, eps, delta, height (a wall's) = [values...] or {low, high,
+           num, scale = "linear" | "log"} (random: {low, high, scale});
+           model = ["paper", "oseen", "rpy", "wall", "blake"]
 `python -m pydoc vswim.app.sweep` has the details; configs/sweeps/*.toml are examples.
 
 Files written to DIR (each atomically; sweep.json last, marking a complete sweep):
@@ -68,7 +71,9 @@ Files written to DIR (each atomically; sweep.json last, marking a complete sweep
               phase's shift from pi/2), the paper's extrema marked
   chunks/     one chunk_NNNNNN.npz per chunk, and spec.json (kept for --resume)
 
-Progress: one line per chunk on stderr with the points per second achieved (--quiet: none).
+Progress: the bar of vswim run on stderr, shown only when stderr is a terminal (--quiet:
+never): "compiling" until the first chunk is done, then the points done, the points per
+second, the chunks done and the model, then a line while sweep.npz and the maps are written.
 
 Several processes (one per host, or several on one host) share the work through
 jax.distributed: start the same command in every process with --coordinator HOST:PORT (the
@@ -100,9 +105,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--resume", action="store_true", help="keep the finished chunks in DIR, compute the rest"
     )
     parser.add_argument("--no-figures", action="store_true", help="do not draw the PNG maps")
-    parser.add_argument(
-        "-q", "--quiet", action="store_true", help="no per-chunk progress on stderr"
-    )
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
     group = parser.add_argument_group("several processes (jax.distributed)")
     group.add_argument(
         "--coordinator", metavar="HOST:PORT", help="address of process 0's coordinator service"
@@ -118,17 +121,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _print_progress(report: ChunkReport) -> None:
-    """One line on stderr per chunk computed: its size, time and rate, and what is left."""
-    left = (report.todo - report.done) / report.rate if report.rate > 0 else math.inf
-    print(
-        f"sweep [process {report.process}]: chunk {report.chunk + 1}/{report.chunks} "
-        f"({report.model}): {report.points} points in {report.seconds:.3g} s, "
-        f"{report.rate:,.0f} points/s; {report.done}/{report.todo} points, "
-        f"{report.elapsed:.1f} s elapsed, ~{left:.0f} s left",
-        file=sys.stderr,
-        flush=True,
-    )
+class _Progress:
+    """The progress bar (:class:`~vswim.app.cli._progress.Bar`), advanced by the points of
+    each chunk computed; its total is this process's points, known from the first report."""
+
+    def __init__(self, quiet: bool) -> None:
+        process, processes = jax.process_index(), jax.process_count()
+        desc = f"sweep [process {process}/{processes}]" if processes > 1 else "sweep"
+        self.bar = Bar(desc=desc, waiting="compiling", unit="point", unit_scale=True,
+                       quiet=quiet)  # fmt: skip
+        self.chunks = 0
+
+    def __call__(self, report: ChunkReport) -> None:
+        self.chunks += 1
+        self.bar.update(report.points, postfix=f"{self.chunks} chunk(s) of {report.chunks}, "
+                        f"{report.model}", total=report.todo)  # fmt: skip
+        if report.done >= report.todo:
+            self.bar.finish_bar()
+            self.bar.stage("writing sweep.npz and the maps" if report.process == 0
+                           else "waiting for process 0")  # fmt: skip
 
 
 def command(args: argparse.Namespace) -> int:
@@ -146,14 +157,15 @@ def command(args: argparse.Namespace) -> int:
     spec = load_sweep(args.config)
     out = Path(args.out) if args.out is not None else Path(spec.base.output.dir)
     figures = spec.base.output.figures and not args.no_figures
+    progress = _Progress(args.quiet)
     try:
-        result = run_sweep(
-            spec, out, resume=args.resume, figures=figures,
-            progress=None if args.quiet else _print_progress,
-        )  # fmt: skip
+        result = run_sweep(spec, out, resume=args.resume, figures=figures, progress=progress)
     except OSError as err:
+        progress.bar.close()
         print(f"vswim: error: cannot write the sweep to {str(out)!r}: {err}", file=sys.stderr)
         return 1
+    finally:
+        progress.bar.close()
     if result is None:
         return 0
     for line in summary_lines(result):

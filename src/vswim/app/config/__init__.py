@@ -35,7 +35,10 @@ key is optional and has the default below; anything else is an error. Sections a
     starting points ``1..`` of ``vswim run`` (``jax.random.key(seed)``).
 ``[model]``
     ``hydro``: hydrodynamic model, one of :data:`vswim.MODELS` (default ``"rpy"``, the physical
-    one). ``samples``: uniform phases per period (default 256).
+    one) or, with a no-slip wall below the robot, ``"wall"`` or ``"blake"``
+    (:data:`vswim.hydro.WALL_MODELS`, docs/model.md §7). ``samples``: uniform phases per period
+    (default 256). ``height`` (``"wall"`` and ``"blake"`` only): the distance from the wall to
+    the plane of the sphere centres, in ``L``, above every sphere radius (default 1).
 ``[objective]`` (used by ``vswim run``; see :class:`ObjectiveConfig`, docs/model.md §4, §8)
     ``kind``: ``"drift"`` (default), ``"reverse"``, ``"efficiency"``, or, built on the
     lab-frame motion per period of a robot that turns, ``"rotation"`` (its own key ``sign``:

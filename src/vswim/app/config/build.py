@@ -43,7 +43,7 @@ def simulate_initial(cfg: Config) -> SwimResult:
         build_robot(cfg),
         build_stroke(cfg),
         eps=cfg.stroke.eps,
-        hydro=cfg.model.hydro,
+        hydro=cfg.model.model(),
         samples=cfg.model.samples,
     )
 
@@ -81,7 +81,7 @@ def build_problem(cfg: Config) -> Problem:
         budget=o.budget,
         geometry=o.geometry,
         modes=cfg.stroke.modes,
-        hydro=cfg.model.hydro,
+        hydro=cfg.model.model(),
         samples=cfg.model.samples,
         min_clearance=o.min_clearance,
         objective_options=o.options,

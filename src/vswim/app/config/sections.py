@@ -287,33 +287,57 @@ class StrokeConfig:
         return out
 
 
+def model_parameter_keys() -> tuple[str, ...]:
+    """The parameters of every registered hydrodynamic model (the wall's ``height``), each
+    once, in registration order: the keys of ``[model]`` besides ``hydro`` and ``samples``."""
+    keys: list[str] = []
+    for name in hydro_models.model_names():
+        keys += [k for k in hydro_models.model_class(name).parameter_names() if k not in keys]
+    return tuple(keys)
+
+
 @dataclasses.dataclass(frozen=True)
 class ModelConfig:
     """``[model]``: hydrodynamic model and period discretisation.
 
     Attributes:
         hydro: the name of a registered hydrodynamic model (:func:`vswim.hydro.model_names`:
-            ``"paper"``, ``"oseen"``, ``"rpy"``).
+            ``"paper"``, ``"oseen"``, ``"rpy"``, ``"wall"``, ``"blake"``).
         samples: number of uniform phases per period.
+        parameters: the model's parameters as ``(name, value)`` pairs, every one of them with
+            its default filled in (``height`` for ``"wall"`` and ``"blake"``, units of ``L``,
+            default 1); empty for a model without any. A key of another model is refused.
     """
 
     hydro: str = "rpy"
     samples: int = 256
+    parameters: tuple[tuple[str, float], ...] = ()
 
-    KEYS: ClassVar[tuple[str, ...]] = ("hydro", "samples")
+    KEYS: ClassVar[tuple[str, ...]] = ("hydro", "samples", *model_parameter_keys())
 
     @classmethod
     def from_table(cls, t: Table) -> ModelConfig:
-        """Read ``[model]``; ``hydro`` is checked against the registered models here and
-        ``samples`` by :func:`vswim.simulate` during validation."""
+        """Read ``[model]``; ``hydro`` is checked against the registered models here, its
+        parameters by the model's constructor (an error names the key, ``[model] height``)
+        and ``samples`` by :func:`vswim.simulate` during validation."""
         t.check_keys(cls.KEYS)
         hydro = t.get_str("hydro", cls.hydro)
         try:
-            hydro_models.get(hydro)
+            model = hydro_models.get(hydro)
         except ValueError as err:
             match = closest(hydro, hydro_models.model_names())
             hint = f"; did you mean {json.dumps(match)}?" if match else ""
             raise ConfigError(f"{t.translate(err, ('hydro',), 'hydro')}{hint}") from err
+        own = model.parameter_names()
+        for key in cls.KEYS[2:]:
+            if key not in own:
+                owners = [n for n in hydro_models.model_names()
+                          if key in hydro_models.model_class(n).parameter_names()]  # fmt: skip
+                allowed = " or ".join(json.dumps(n) for n in owners)
+                t.forbid(key, f"applies only to hydro = {allowed}, not {json.dumps(hydro)}")
+        given = {key: t.get_float(key, 0.0) for key in own if key in t.data}
+        model = t.library(lambda: model.replace(**given), own)
+        parameters = tuple((k, float(v)) for k, v in model.parameters().items())
         samples = t.get_int("samples", cls.samples)
         if samples > MAX_SAMPLES:
             raise t.error(
@@ -321,11 +345,22 @@ class ModelConfig:
                 f"must be at most {MAX_SAMPLES} (one period's time series is held in memory); a "
                 "smooth stroke of K modes converges with far fewer than 64 K",
             )
-        return cls(hydro, samples)
+        return cls(hydro, samples, parameters)
+
+    def model(self, name: str | None = None) -> hydro_models.Model:
+        """The :class:`vswim.hydro.Model` of ``hydro`` (or of the model named ``name``, as a
+        sweep's model axis gives it) with the parameters of this section that it has."""
+        model = hydro_models.get(self.hydro if name is None else name)
+        own = {k: v for k, v in self.parameters if k in model.parameter_names()}
+        return model.replace(**own) if own else model
+
+    def label(self) -> str:
+        """The model and its parameters in words, for summaries (``wall, height 0.5 L``)."""
+        return ", ".join([self.hydro, *(f"{k} {v:.4g} L" for k, v in self.parameters)])
 
     def to_dict(self) -> dict[str, Any]:
         """The section as a TOML-able dict."""
-        return {"hydro": self.hydro, "samples": self.samples}
+        return {"hydro": self.hydro, "samples": self.samples, **dict(self.parameters)}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -94,6 +94,7 @@ def validate(cfg: Config, tables: Mapping[str, Table]) -> Config:
             raise model_t.error("hydro", one_line(str(err))) from err
         table = model_t if getattr(err, "parameter", None) in ModelConfig.KEYS else stroke_t
         keys = {"eps": "eps", "hydro": "hydro", "samples": "samples"}
+        keys |= {key: key for key in ModelConfig.KEYS}  # a model's parameters (height)
         if cfg.stroke.initial == "coefficients":
             keys["stroke"] = "cos"  # the coefficients do not fit the robot
         raise table.translate(err, keys, None) from err
@@ -173,7 +174,7 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: T
 
     def run(candidate: FourierStroke) -> SwimResult:
         return simulate(
-            robot, candidate, eps=cfg.stroke.eps, hydro=cfg.model.hydro, samples=cfg.model.samples
+            robot, candidate, eps=cfg.stroke.eps, hydro=cfg.model.model(), samples=cfg.model.samples
         )
 
     try:
@@ -213,7 +214,7 @@ def _check_phase_start(cfg: Config, problem: Problem, t: Table) -> None:
         return
     start = _starting_stroke(problem, build_stroke(cfg))
     try:
-        simulate(build_robot(cfg), start, eps=cfg.stroke.eps, hydro=cfg.model.hydro,
+        simulate(build_robot(cfg), start, eps=cfg.stroke.eps, hydro=cfg.model.model(),
                  samples=cfg.model.samples)  # fmt: skip
     except (StrokeInfeasibleError, ModelBreakdownError) as err:
         raise t.error(

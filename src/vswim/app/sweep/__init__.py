@@ -25,7 +25,11 @@ A sweep config is a ``vswim`` config (its sections ``[robot]``, ``[stroke]``, ``
     Also ``<name>_<i>`` for entry ``i`` of an array parameter of the robot (the steering V's
     ``radii_0 .. radii_2``; :func:`~vswim.app.sweep.spec.entry_axes`): it replaces that entry of
     the parameter as the base robot holds it (normalised), and the robot normalises the array
-    again. ``model``: an array of hydrodynamic models (default: ``[model] hydro``). An axis not
+    again. A parameter of the hydrodynamic model (``height``, the wall's: ``[model] hydro =
+    "wall"`` or ``"blake"``; :data:`~vswim.app.sweep.spec.MODEL_AXES`) is an axis too, for
+    models that all have it; a line over it also marks the unbounded value and draws
+    ``far_field.png`` (how drift, efficiency and self-mobility approach it, log-log).
+    ``model``: an array of hydrodynamic models (default: ``[model] hydro``). An axis not
     given keeps the base point's value. Axes that ``[objective] geometry`` optimises cannot
     be swept.
 

@@ -16,15 +16,18 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import jax.numpy as jnp
 import numpy as np
 
 from vswim import hydro as hydro_models
 from vswim import robots
 from vswim.app.sweep.chunks import gather
-from vswim.app.sweep.spec import SweepSpec, natural_unit
+from vswim.app.sweep.points import base_point, point, point_model
+from vswim.app.sweep.spec import MODEL_AXES, SweepSpec, natural_unit
+from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, simulate
 from vswim.objectives import kinds
 
-__all__ = ["MAP_POINTS", "SCATTER_POINTS", "write_figures"]
+__all__ = ["MAP_POINTS", "SCATTER_POINTS", "decay_exponent", "write_figures"]
 
 
 #: Largest number of points drawn along one axis of a map (a finer grid is strided).
@@ -38,9 +41,10 @@ _AXIS_LABELS = {
     "theta": r"phase lag $\theta$ of the harmonic stroke [rad]",
     "eps": r"stroke amplitude $\varepsilon$",
     "delta": r"sphere size $\delta = 3 R_\mathrm{char} / (2L)$",
+    "height": r"height $h$ of the sphere centres above the wall [$L$]",
 }
 _SYMBOLS = {"Phi": r"$\Phi$", "rho": r"$\rho$", "theta": r"$\theta$", "eps": r"$\varepsilon$",
-            "delta": r"$\delta$"}  # fmt: skip
+            "delta": r"$\delta$", "height": r"$h$"}  # fmt: skip
 _ANGLES = ("Phi", "theta")
 _PAPER_DRIFT = (  # docs/model.md §3, the paper's printed values (paper model, theta = pi/2)
     (math.pi / 2, 0.27, "*", "gold",
@@ -149,6 +153,10 @@ def _subtitle(spec: SweepSpec, model: str, plane: _Plane) -> str:
     problem, the samples, the other axes, the points drawn."""
     b = spec.base
     parts = [f"{model} model"]
+    own_model = hydro_models.model_class(model).parameter_names()
+    for name, value in b.model.parameters:
+        if name in own_model and name not in spec.names:
+            parts.append(f"{_symbol(name)} = {value:.4g}")
     robot = robots.get(b.robot.kind)
     own = [name for name, value in robot.config_defaults().items()
            if isinstance(value, float) and name != "delta" and name in _SYMBOLS]  # fmt: skip
@@ -295,6 +303,89 @@ def _figures(spec: SweepSpec, get: Callable[[str], np.ndarray], unit: np.ndarray
     return out + motion
 
 
+def _far_field_levels(spec: SweepSpec, model: str, plane: _Plane) -> dict[str, float]:
+    """For a line over a parameter of ``model`` (the wall's ``height``) in an evaluation sweep:
+    the value each figure's curve tends to far from the boundary, under the model's
+    :attr:`~vswim.hydro.Model.far_field` (``rpy`` for ``wall``), at the base point, in the
+    figure's units (by figure stem); nothing otherwise, or where that point does not simulate."""
+    far = hydro_models.model_class(model).far_field
+    if spec.mode != "evaluate" or far is None or len(plane.axes) != 1:
+        return {}
+    if plane.axes[0] not in MODEL_AXES or len(spec.names) != 1:
+        return {}
+    base = spec.base
+    robot, stroke, eps = point(base, base_point(base), {})
+    try:
+        res = simulate(robot, stroke, eps=eps, hydro=base.model.model(far),
+                       samples=base.model.samples)  # fmt: skip
+    except (StrokeInfeasibleError, ModelBreakdownError):
+        return {}
+    unit = float(eps) ** 2 * float(robot.delta)
+    return {
+        "drift_map": float(res.drift) / unit,
+        "efficiency_map": float(res.efficiency) / (unit * float(robot.delta)),
+    }
+
+
+def decay_exponent(x: np.ndarray, y: np.ndarray) -> float:
+    """The exponent ``p`` of ``|y| ~ x^p`` at large ``x`` (``x`` increasing): fitted by least
+    squares in ``log |y|`` against ``log x`` over the points of the largest half decade of
+    ``x`` beyond the last change of sign of ``y`` (where two terms of the decay cross over) at
+    which ``y`` is finite and non-zero; NaN with fewer than two such points."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    good = np.isfinite(y) & (y != 0)
+    if not np.any(good):
+        return math.nan
+    last = np.sign(y[good][-1])
+    # the last point, from the end, where y has the other sign (or is undefined)
+    other = np.flatnonzero(~good | (np.sign(y) != last))
+    start = x[other[-1]] if other.size else -np.inf
+    keep = good & (x > start) & (x >= np.max(x) / math.sqrt(10.0))
+    if np.count_nonzero(keep) < 2:
+        return math.nan
+    return float(np.polyfit(np.log(x[keep]), np.log(np.abs(y[keep])), 1)[0])
+
+
+def _far_field_figure(
+    spec: SweepSpec, model: str, plane: _Plane, get: Callable[[str], np.ndarray],
+    limits: dict[str, float], unit: np.ndarray, delta: np.ndarray, path: Path, sub: str,
+) -> None:  # fmt: skip
+    """Log-log: how the drift, the efficiency and the parallel self-mobility of the largest
+    sphere approach their unbounded values as the swept model parameter (the height) grows,
+    each with the exponent of its decay at the largest values (:func:`decay_exponent`)."""
+    from vswim.app import plots
+
+    name = plane.axes[0]
+    x = np.asarray(plane.values[0], dtype=float)
+    ok = np.asarray(get("feasible"), dtype=bool)
+    curves: list[tuple[np.ndarray, str]] = []
+    quantities = (
+        ("drift_map", "drift", unit, r"drift $|V / V_\infty - 1|$"),
+        ("efficiency_map", "efficiency", unit * delta, r"efficiency $|E / E_\infty - 1|$"),
+    )
+    for stem, field, scale, label in quantities:
+        if stem in limits and limits[stem] != 0.0:
+            rel = np.where(ok, get(field) / scale / limits[stem] - 1.0, np.nan)
+            curves.append((np.abs(rel), f"{label}, exponent {decay_exponent(x, rel):.2f}"))
+    robot, _, _ = point(spec.base, base_point(spec.base), {})
+    radii = np.asarray(robot.drag_radii())
+    largest = radii[int(np.argmax(radii))]
+    selfs = []
+    for value in x:  # one sphere alone: its self-mobility parallel to the boundary
+        m = point_model(spec.base, model, {name: value})
+        matrix = m.held_matrix(jnp.zeros((1, 2)), jnp.array([largest]), robot.delta)[0]
+        selfs.append(float(matrix[0, 0]) * largest - 1.0)
+    rel = np.array(selfs)
+    label = r"self-mobility $|R_\nu \mu_\parallel - 1|$ of the largest sphere"
+    curves.append((np.abs(rel), f"{label}, exponent {decay_exponent(x, rel):.2f}"))
+    far = hydro_models.model_class(model).far_field
+    plots.plot_sweep_line(
+        x, curves, path, x_label=_axis_label(name), y_label=f"relative difference from {far}",
+        title=f"Approach to unbounded fluid ({far}) as the {name} grows", subtitle=sub,
+        x_log=True, y_log=True,
+    )  # fmt: skip
+
+
 def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
     """Draw the maps (or lines, or scatter plots) of each model block of the finished sweep in
     ``out`` into ``out``; return the files written (none when no axis has several values)."""
@@ -317,6 +408,8 @@ def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
         ok = get("feasible")
         with np.errstate(divide="ignore", invalid="ignore"):
             figures = _figures(spec, get, unit, delta)
+        limits = _far_field_levels(spec, model, plane)
+        far = hydro_models.model_class(model).far_field
         for f in figures:
             z = np.where(ok, f.z, np.nan)
             if not np.any(np.isfinite(z)):
@@ -345,11 +438,24 @@ def write_figures(out: Path, spec: SweepSpec) -> list[Path]:
                 )  # fmt: skip
             else:
                 order = np.argsort(plane.values[0])
+                levels = (
+                    []
+                    if f.stem not in limits
+                    else [(limits[f.stem], f"unbounded fluid ({far}): {limits[f.stem]:.4g}")]
+                )
+                if levels:  # a line over a model's parameter, with its far-field value
+                    title = f"{title} against the {plane.axes[0]}, and in unbounded fluid"
                 plots.plot_sweep_line(
-                    plane.values[0][order], [(z[order], f.label)], path, x_label=names[0],
-                    y_label=f.label, title=title, subtitle=sub, x_log=logs[0],
-                    x_angle=angles[0], reference=f.centre,
+                    plane.values[0][order], [(z[order], f"{model}: {f.label}" if levels
+                                              else f.label)], path,
+                    x_label=names[0], y_label=f.label, title=title, subtitle=sub, x_log=logs[0],
+                    x_angle=angles[0], reference=f.centre, levels=levels,
                 )  # fmt: skip
+            written.append(path)
+        if limits:
+            path = out / f"far_field{suffix}.png"
+            sub = _subtitle(spec, model, plane)
+            _far_field_figure(spec, model, plane, get, limits, unit, delta, path, sub)
             written.append(path)
     return written
 

@@ -38,6 +38,7 @@ __all__ = [
     "optimise_point",
     "phase_reference",
     "point",
+    "point_model",
     "starting_points",
 ]
 
@@ -91,6 +92,14 @@ def point(base: Config, start: BasePoint, x: Mapping[str, Any]) -> tuple[Robot, 
     return robot, stroke, x.get("eps", base.stroke.eps)
 
 
+def point_model(base: Config, name: str, x: Mapping[str, Any]) -> hydro_models.Model:
+    """The model named ``name`` with the base config's ``[model]`` parameters, those among the
+    swept coordinates ``x`` replaced (the wall's ``height``); traceable in them."""
+    model = base.model.model(name)
+    own = {p: x[p] for p in model.parameter_names() if p in x}
+    return model.replace(**own) if own else model
+
+
 def _evaluation(robot: Robot, res: SwimResult) -> objectives.Evaluation:
     """The :class:`~vswim.objectives.Evaluation` of a simulated period (its ``loss`` and
     ``value`` are the drift: an evaluation sweep has no objective)."""
@@ -125,15 +134,17 @@ def evaluate_point(base: Config, model: str) -> PointFunction:
     :func:`vswim.simulate` of the configured stroke, its drift, power, efficiency, clearance,
     shortest arm, leading-order drift (:meth:`vswim.robots.Robot.asymptotic_drift`, NaN where
     the robot has none) and feasibility (:func:`vswim.optimise.feasible`, with a finite drift
-    and power)."""
+    and power). The model takes the base config's parameters, or the swept ones
+    (:func:`point_model`); a model without the closed forms of an unbounded fluid (a wall) has
+    no leading-order drift."""
     start = base_point(base)
-    hydro = hydro_models.get(model)
 
     def evaluate(x: dict[str, jax.Array]) -> dict[str, jax.Array]:
         robot, stroke, eps = point(base, start, x)
-        res = simulate(robot, stroke, eps=eps, hydro=model, samples=base.model.samples)
+        hydro = point_model(base, model, x)
+        res = simulate(robot, stroke, eps=eps, hydro=hydro, samples=base.model.samples)
         ev = _evaluation(robot, res)
-        asymptotic = robot.asymptotic_drift(eps, stroke, hydro)
+        asymptotic = robot.asymptotic_drift(eps, stroke, hydro) if hydro.closed_forms else None
         return {
             "drift": res.drift,
             "power": res.power,
@@ -152,11 +163,13 @@ def evaluate_point(base: Config, model: str) -> PointFunction:
 def phase_reference(base: Config) -> bool:
     """Whether the robot knows the small-amplitude optimum of the phase problem at a given
     geometry in closed form (:meth:`vswim.robots.Robot.phase_optimum`; the V-robot's, for the
-    drift and the efficiency)."""
+    drift and the efficiency) under the base config's model (not near a wall)."""
     o = base.objective
     if o.stroke != "phase" or o.geometry:
         return False
-    model = hydro_models.get(base.model.hydro)
+    model = base.model.model()
+    if not model.closed_forms:  # a wall: the closed forms are of unbounded fluid
+        return False
     return build_robot(base).phase_optimum(o.kind, jnp.asarray(base.stroke.eps), model) is not None
 
 
@@ -192,7 +205,7 @@ def optimise_point(base: Config, model: str) -> PointFunction:
     small-amplitude optimum where :func:`phase_reference`, and feasibility (that start did not
     fail and the optimiser's verdict on its optimum is good)."""
     # checked, concrete
-    problem0 = dataclasses.replace(build_problem(base), hydro=hydro_models.get(model))
+    problem0 = dataclasses.replace(build_problem(base), hydro=base.model.model(model))
     starts = starting_points(base, problem0)
     opt = build_optimiser(base)
     o = base.objective
@@ -205,6 +218,8 @@ def optimise_point(base: Config, model: str) -> PointFunction:
         # constructor runs on tracers)
         new = {".eps": eps, ".fixed_stroke.cos": stroke.cos, ".fixed_stroke.sin": stroke.sin}
         new |= {f".robot.{name}": value for name, value in robot.parameters().items()}
+        # and so do the swept parameters of the model (the wall's height)
+        new |= {f".hydro.{name}": x[name] for name in problem0.hydro.parameter_names() if name in x}
         problem = jax.tree_util.tree_map_with_path(
             lambda path, leaf: jnp.asarray(new.get(jax.tree_util.keystr(path), leaf)), problem0
         )
@@ -231,7 +246,11 @@ def optimise_point(base: Config, model: str) -> PointFunction:
         }
         for g in o.geometry:
             out[f"{g}_opt"] = getattr(best_robot, g)
-        reference = robot.phase_optimum(o.kind, eps, hydro_models.get(model)) if known else None
+        hydro = problem.hydro
+        reference = robot.phase_optimum(o.kind, eps, hydro) if known else None
+        if reference is not None and not hydro.closed_forms:
+            # the closed form is of the base model, not of this one (a wall): none here
+            reference = (jnp.full_like(reference[0], jnp.nan),) * 2
         if reference is not None:
             out["value_asymptotic"], out["theta_asymptotic"] = reference
         out["feasible"] = ~result.failed[best] & (verdict(e.loss, grad_norm, e) == 0)

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import jax
 
-from vswim.app.io import write_atomic
+from vswim.app.io import output_folder_problem, write_atomic
 from vswim.app.sweep.assemble import SweepResult, assemble
 from vswim.app.sweep.chunks import Evaluator, chunk_done, existing_chunks, write_chunk
 from vswim.app.sweep.distributed import barrier
@@ -59,8 +59,9 @@ class ChunkReport(NamedTuple):
 def _prepare(out: Path, spec: SweepSpec, fingerprint: str, resume: bool) -> None:
     """Refuse an output directory that holds another sweep, or finished chunks without
     ``resume`` (run by every process before any writes, so that all agree)."""
-    if out.exists() and not out.is_dir():
-        raise SweepUsageError(f"--out {str(out)!r} exists and is not a directory")
+    problem = output_folder_problem(out)
+    if problem is not None:
+        raise SweepUsageError(f"--out {str(out)!r} {problem}")
     marker = out / "chunks" / "spec.json"
     chunks = existing_chunks(out)
     if marker.exists() and chunks:

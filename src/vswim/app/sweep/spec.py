@@ -32,10 +32,17 @@ from vswim.app.config import (
     parse_config,
     read_toml,
 )
+from vswim.app.config.sections import model_parameter_keys
 from vswim.app.config.toml import describe_value, one_line
-from vswim.app.sweep.points import base_point, phase_reference, point, starting_points
+from vswim.app.sweep.points import (
+    base_point,
+    phase_reference,
+    point,
+    point_model,
+    starting_points,
+)
 from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, simulate
-from vswim.hydro import MODELS
+from vswim.hydro import ALL_MODELS, model_class
 
 __all__ = [
     "AXES",
@@ -43,6 +50,7 @@ __all__ = [
     "EVALUATE_FIELDS",
     "FORMAT",
     "KINDS",
+    "MODEL_AXES",
     "MODES",
     "MOTION_FIELDS",
     "SCALES",
@@ -56,8 +64,12 @@ __all__ = [
 ]
 
 #: Numeric axes a sweep may vary (the model is the categorical axis ``model``), besides one
-#: per entry of each array parameter of the robot (:func:`entry_axes`: ``radii_0``, ...).
+#: per entry of each array parameter of the robot (:func:`entry_axes`: ``radii_0``, ...) and
+#: one per parameter of the hydrodynamic models (:data:`MODEL_AXES`).
 AXES: tuple[str, ...] = ("Phi", "rho", "theta", "eps", "delta")
+#: The parameters of the registered hydrodynamic models, each an axis of the sweeps whose
+#: models all have it (``height``: the wall's, ``[model] hydro = "wall"`` or ``"blake"``).
+MODEL_AXES: tuple[str, ...] = model_parameter_keys()
 MODES: tuple[str, ...] = ("evaluate", "optimise")
 KINDS: tuple[str, ...] = ("grid", "random")
 SCALES: tuple[str, ...] = ("linear", "log")
@@ -243,8 +255,8 @@ def entry_axes(base: Config) -> dict[str, tuple[str, int]]:
 
 def _streams(base: Config) -> dict[str, int]:
     """The random stream of each axis: its index in :data:`AXES`, then the entry axes in
-    order (the same for every sweep of one robot)."""
-    names = (*AXES, *entry_axes(base))
+    order (the same for every sweep of one robot), then :data:`MODEL_AXES`."""
+    names = (*AXES, *entry_axes(base), *MODEL_AXES)
     return {name: k for k, name in enumerate(names)}
 
 
@@ -363,12 +375,22 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<sweep>") -> SweepSpec:
     if not isinstance(axes_raw, dict) or not axes_raw:
         raise t.error("axes", "must be a table [sweep.axes] naming at least one axis")
     at = _SweepTable(source, "sweep.axes", axes_raw)
-    at.check_keys((*AXES, *entry_axes(base), "model"))
+    at.check_keys((*AXES, *entry_axes(base), *MODEL_AXES, "model"))
     models: tuple[str, ...] = (base.model.hydro,)
     if "model" in axes_raw:
-        models = at.get_strings("model", MODELS)
+        models = at.get_strings("model", ALL_MODELS)
         if not models or len(set(models)) != len(models):
             raise at.error("model", "must list each model once, at least one")
+    for name in MODEL_AXES:
+        lacking = [m for m in models if name not in model_class(m).parameter_names()]
+        if name in axes_raw and lacking:
+            owners = [m for m in ALL_MODELS if name in model_class(m).parameter_names()]
+            raise at.error(
+                name,
+                f"is a parameter of the models {', '.join(map(json.dumps, owners))}, not of "
+                f"{', '.join(map(json.dumps, lacking))} (the models swept: [model] hydro or "
+                "[sweep.axes] model)",
+            )
     axes = tuple(_axis(at, n, v, kind) for n, v in axes_raw.items() if n != "model")
     if not axes and kind == "random":
         raise at.error(None, "a random sample needs at least one numeric axis")
@@ -421,7 +443,8 @@ def _check_end(spec: SweepSpec, model: str, axis: Axis, value: float, t: Table) 
     x = {a.name: np.float64(a.low) for a in spec.axes} | {axis.name: np.float64(value)}
     try:
         robot, stroke, eps = point(base, base_point(base), x)
-        simulate(robot, stroke, eps=eps, hydro=model, samples=base.model.samples)
+        hydro = point_model(base, model, x)
+        simulate(robot, stroke, eps=eps, hydro=hydro, samples=base.model.samples)
     except (StrokeInfeasibleError, ModelBreakdownError):
         pass  # recorded per point (feasible = false), not refused
     except (TypeError, ValueError, FloatingPointError) as err:
