@@ -387,7 +387,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 from vswim.app import sweep
 peaks = {}
-for k, num in enumerate((100, 100, 400)):
+for k, num in enumerate((100, 100, 400, 400)):
     axes = {"Phi": {"low": 0.6, "high": 2.5, "num": num},
             "rho": {"low": 0.1, "high": 3.0, "num": num, "scale": "log"}}
     doc = {"sweep": {"axes": axes, "chunk": 4096}, "robot": {"delta": 1e-3},
@@ -414,8 +414,10 @@ def test_memory_is_bounded_by_the_chunk_not_the_number_of_points(tmp_path):
     assert done.returncode == 0, done.stderr
     peaks = {int(k): v for k, v in json.loads(done.stdout.split("\n")[-2]).items()}
     one_field = 8 * 400**2
-    assert peaks[2] - peaks[1] < 0.25 * one_field, peaks
-    assert peaks[2] < one_field, peaks
+    # each size's second run: its first also holds what is built once per size (tracing and
+    # compiling the program of a new last chunk, 1.7 MB here), which no number of points repeats
+    assert peaks[3] - peaks[1] < 0.25 * one_field, peaks
+    assert peaks[3] < one_field, peaks
 
 
 @pytest.mark.slow
