@@ -229,9 +229,12 @@ class OptimalStroke(NamedTuple):
     mu: float
 
 
-def _forms(
-    robot: Robot, hydro: ModelLike, direction: str | Any, bracket: bool
-) -> tuple[np.ndarray, np.ndarray]:
+def _direction(direction: str | Any) -> np.ndarray:
+    """The se(2) direction ``c``, shape ``(3,)``, of a name in :data:`DIRECTIONS` or a 3-vector.
+
+    Raises:
+        ParameterError: (``"direction"``) an unknown name or a vector of another shape.
+    """
     if isinstance(direction, str):
         if direction not in DIRECTIONS:
             raise ParameterError(
@@ -243,6 +246,13 @@ def _forms(
     c = np.asarray(direction, dtype=float)
     if c.shape != (3,):
         raise ParameterError("direction", f"direction must have shape (3,), got {c.shape}")
+    return c
+
+
+def _forms(
+    robot: Robot, hydro: ModelLike, direction: str | Any, bracket: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    c = _direction(direction)
     f = np.asarray(curvature(robot, hydro, bracket=bracket))
     omega = np.einsum("c,cjk->jk", c, f)
     h = 1j * 0.5 * (omega - omega.T)
@@ -489,7 +499,7 @@ def curvature_map(
         ``q_k = values[1][b]``.
     """
     j, k = pair
-    c = np.asarray(DIRECTIONS[direction] if isinstance(direction, str) else direction, float)
+    c = _direction(direction)
     model = hydro_models.get(hydro)
     qj, qk = np.meshgrid(np.asarray(values[0], float), np.asarray(values[1], float))
     q = np.tile(np.asarray(robot.reference_shape(), dtype=float), (qj.size, 1))
