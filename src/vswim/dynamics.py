@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from vswim import _aot as aot
 from vswim import hydro as hydro_models
 from vswim._checks import (
     ParameterError,
@@ -33,7 +34,7 @@ from vswim._checks import (
 from vswim.balance import Instant, instantaneous
 from vswim.hydro import Model, ModelLike
 from vswim.robots.base import Robot
-from vswim.stroke import FourierStroke, sample_times, synthesise
+from vswim.stroke import FourierStroke, ShapeSamples, sample_times, synthesise
 
 __all__ = [
     "BOUNDARY_FIELDS",
@@ -229,6 +230,11 @@ def pull_drag(robot: Robot, hydro: ModelLike = "paper") -> jax.Array:
 def _simulate(robot: Robot, stroke: FourierStroke, eps: jax.Array, hydro: Model, samples: int):
     shape = synthesise(robot.reference_shape(), stroke, eps, samples)
     inst = jax.vmap(lambda q, dq: instantaneous(robot, q, dq, hydro))(shape.q, shape.q_rate)
+    return _period(robot, hydro, shape, inst)
+
+
+def _period(robot: Robot, hydro: Model, shape: ShapeSamples, inst: Instant) -> SwimResult:
+    """The :class:`SwimResult` of the instants ``inst`` at the samples ``shape``."""
     b = jax.vmap(robot.body_positions)(shape.q)
     heading, positions, displacement, rotation = _lab_frame(b, inst.body_velocity, shape.tau)
     drift = jnp.mean(inst.body_velocity[:, 0])
@@ -355,7 +361,7 @@ def simulate(
         raise ParameterError(
             "eps", f"eps must be a scalar, got shape {eps.shape}; vmap over it instead"
         )
-    result = _simulate_jit(robot, stroke, eps, model, samples=samples)
+    result = aot.call(_simulate_jit, "simulate", robot, stroke, eps, model, samples=samples)
     leaves = jax.tree_util.tree_leaves((robot, stroke, eps, model))
     if all(is_concrete(x) for x in leaves):
         _check_feasible(robot, result, model)
@@ -392,8 +398,8 @@ def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
     for name in ("drift", "power", "efficiency", "efficiency_pull"):
         if not np.isfinite(float(getattr(result, name))):
             raise FloatingPointError(f"simulate produced a non-finite {name}; please report this")
-    if not bool(is_dissipative(result)):
-        margin = np.asarray(result.definiteness)
+    margin = np.asarray(result.definiteness)
+    if not np.min(margin) > 0:  # is_dissipative, in NumPy: no program compiled for it
         k = int(np.argmin(margin))
         raise ModelBreakdownError(
             f"the {model.name!r} model is not dissipative for this robot and stroke at tau = "

@@ -15,7 +15,8 @@
 ``vswim.app.checkpoint``
     the optimiser's state on disk, for resuming a run bit for bit.
 ``vswim.app.plots``
-    the PNG figures.
+    the PNG figures (matplotlib is imported only to draw them; ``vswim.app.figure_files``
+    names them).
 ``vswim.app.io``
     atomic writes and deterministic ``.npz`` archives, used by every file written.
 ``vswim.app.cli``

@@ -37,6 +37,7 @@ from matplotlib.patches import Circle
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+from vswim.app.figure_files import CONVERGENCE, CURVATURE, FIGURES, TRAJECTORY
 from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
 from vswim.robots import Robot
@@ -61,13 +62,6 @@ __all__ = [
     "plot_trajectory",
     "write_figures",
 ]
-
-#: File names written by :func:`write_figures`.
-FIGURES: tuple[str, ...] = ("stroke_loop.png", "time_series.png", "snapshots.png")
-#: File name of the convergence figure written by ``vswim run`` (:func:`plot_convergence`).
-CONVERGENCE = "convergence.png"
-#: File name of the many-period figure of ``vswim evaluate --periods`` (:func:`plot_trajectory`).
-TRAJECTORY = "trajectory.png"
 
 _DPI = 120
 _PHASE_CMAP = "viridis"
@@ -934,9 +928,6 @@ def plot_sweep_scatter(
         fig.legend(loc="outside lower center", ncol=2, fontsize=8.5)
     _title(fig, title)
     return _save(fig, path)
-
-
-CURVATURE = "curvature.png"
 
 
 def plot_curvature_map(

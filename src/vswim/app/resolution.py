@@ -57,6 +57,7 @@ __all__ = [
     "floors",
     "period_values",
     "warning",
+    "within_limits",
     "worst",
 ]
 
@@ -76,6 +77,13 @@ MEANS = ("drift", "power", "efficiency", "efficiency_pull")
 def check_samples(samples: int) -> int:
     """The samples of the check: ``FACTOR * samples``."""
     return FACTOR * int(samples)
+
+
+def within_limits(samples: int, modes: int) -> bool:
+    """Whether :func:`check` simulates at all: ``4 N`` samples within the limits of a config
+    (``MAX_SAMPLES``, ``MAX_SAMPLE_MODES``) for a stroke of ``modes`` modes."""
+    fine = check_samples(samples)
+    return fine <= MAX_SAMPLES and fine * modes <= MAX_SAMPLE_MODES
 
 
 def period_values(result: vswim.SwimResult, value: float | None = None) -> dict[str, Any]:
@@ -220,7 +228,7 @@ def check(
     where the stroke does not simulate at ``4 N`` samples.
     """
     fine_samples = check_samples(samples)
-    if fine_samples > MAX_SAMPLES or fine_samples * stroke.modes > MAX_SAMPLE_MODES:
+    if not within_limits(samples, stroke.modes):
         why = (
             f"not checked: {fine_samples} samples exceed the limits of a config "
             f"(samples <= {MAX_SAMPLES}, samples * modes <= {MAX_SAMPLE_MODES})"

@@ -26,6 +26,10 @@ from vswim.optimise import Failure, OptimisationResult
 from vswim.robots import Robot
 from vswim.trajectory import circle_radius
 
+#: :func:`vswim.trajectory.circle_radius` compiled as one program (applied eagerly, each of its
+#: operations would compile one).
+_circle_radius = jax.jit(circle_radius)
+
 __all__ = [
     "JSON",
     "NPZ",
@@ -149,7 +153,7 @@ def motion_entry(result: vswim.SwimResult) -> dict[str, Any]:
     (``omega``) and the ``circle_radius`` (``L``) of the circle a robot repeating the period
     swims on, ``null`` for a straight swimmer (:func:`vswim.trajectory.turns`); and the
     smallest clearance between sphere surfaces."""
-    rotation, radius = float(result.rotation), float(circle_radius(result))
+    rotation, radius = float(result.rotation), float(_circle_radius(result))
     return {
         "displacement_per_period": np.asarray(result.displacement).tolist(),
         "rotation_per_period": rotation,

@@ -6,6 +6,9 @@ start at once (:func:`vswim.optimise.optimise`) with a progress callback and che
 the best robot and stroke again with :func:`vswim.simulate` (and once more at four times the
 samples, to report how well its period means are resolved: :mod:`vswim.app.resolution`),
 checks ``[expect]`` and writes result.json, result.npz and the figures, each atomically.
+The programs it runs are compiled ahead of their first call in background threads, two at a
+time (:func:`vswim.optimise.precompile`; the resolution check's simulation while the optimiser
+runs): the same programs, so the same results, in less time on two cores.
 :func:`evaluate` simulates the configured stroke and writes the same files. ``vswim run``
 and ``vswim evaluate`` are these functions with argument parsing and printing around them.
 
@@ -37,7 +40,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import vswim
+from vswim import _aot as aot
 from vswim import objectives
+from vswim._checks import as_float64
 from vswim.app import checkpoint, contact, resolution
 from vswim.app.config import (
     MAX_START_SAMPLES,
@@ -48,21 +53,12 @@ from vswim.app.config import (
     build_stroke,
     load_config,
 )
+from vswim.app.figure_files import CONVERGENCE, CURVATURE, FIGURES, TRAJECTORY
 from vswim.app.io import (
     npz_bytes,
     output_folder_problem,
     remove_stale_temporaries,
     write_atomic,
-)
-from vswim.app.plots import (
-    CONVERGENCE,
-    CURVATURE,
-    FIGURES,
-    TRAJECTORY,
-    plot_convergence,
-    plot_curvature_map,
-    plot_trajectory,
-    write_figures,
 )
 from vswim.app.results import (
     JSON,
@@ -78,13 +74,16 @@ from vswim.app.results import (
     versions,
     write_results,
 )
+from vswim.dynamics import _simulate_jit as _simulate_program
 from vswim.optimise import (
     LoopState,
     OptimisationError,
     OptimisationResult,
     Optimiser,
     StepReport,
+    compile_soon,
     optimise,
+    ready,
     state_template,
 )
 from vswim.robots import Robot
@@ -306,6 +305,8 @@ def evaluate(
         payload = dict(payload) | {"trajectory": _trajectory_entry(traj)}
 
     def draw(directory: Path) -> None:
+        from vswim.app.plots import plot_trajectory, write_figures  # matplotlib: only to draw
+
         subtitle = describe(cfg, mathtext=True)
         if figures:
             write_figures(result, robot, directory, subtitle=subtitle)
@@ -373,6 +374,11 @@ def _with_overrides(cfg: Config, steps: int | None, starts: int | None) -> Confi
     return dataclasses.replace(cfg, optimiser=optimiser)
 
 
+#: :func:`vswim.objectives.random_parameters` compiled as one program (applied eagerly, each of
+#: its operations would compile one).
+_random_parameters = jax.jit(objectives.random_parameters, static_argnums=2)
+
+
 def _starting_points(
     cfg: Config, problem: objectives.Problem
 ) -> tuple[dict[str, jax.Array], list[str]]:
@@ -381,11 +387,14 @@ def _starting_points(
     ``B``. Also a short description of each start."""
     starts = cfg.optimiser.starts
     first = objectives.initial_parameters(problem, build_stroke(cfg))
-    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], first)
+    # stacked in NumPy (exact), not by JAX ops that would each compile a program
+    params = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], first)
     if starts > 1:
-        rest = objectives.random_parameters(problem, jax.random.key(cfg.stroke.seed), starts - 1)
-        params = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b], axis=0), params, rest)
-    return params, ["configured"] + ["random"] * (starts - 1)
+        rest = _random_parameters(problem, jax.random.key(cfg.stroke.seed), starts - 1)
+        params = jax.tree_util.tree_map(
+            lambda a, b: np.concatenate([a, np.asarray(b)], axis=0), params, rest
+        )
+    return jax.tree_util.tree_map(jnp.asarray, params), ["configured"] + ["random"] * (starts - 1)
 
 
 class _Signals:
@@ -620,8 +629,9 @@ def run(
                     raise UsageError(f"cannot resume: {err}") from None
             remove_stale_temporaries(folder)
             checkpointer = _Checkpointer(folder, meta, checkpoint_every, signals, config_file)
+            fine = _FineProgram(cfg, problem, params)
             opt, warnings = _optimise(cfg, problem, optimiser, params, origins, state,
-                                      checkpointer, progress, warn)  # fmt: skip
+                                      checkpointer, progress, warn, fine)  # fmt: skip
         except KeyboardInterrupt:  # a second signal: stop at once
             hint = checkpointer.resume_hint() if checkpointer else "nothing saved"
             signum = signals.signum or signal.SIGINT
@@ -629,7 +639,7 @@ def run(
     # the optimisation is finished and saved: the results are written whatever comes
     try:
         return _write_run(cfg, config_file, folder, problem, origins, opt, request, warnings,
-                          progress, warn)  # fmt: skip
+                          progress, warn, fine)  # fmt: skip
     except KeyboardInterrupt:
         message = "interrupted while writing the results; " + checkpointer.resume_hint()
         raise RunInterruptedError(signal.SIGINT, message) from None
@@ -645,8 +655,11 @@ def _optimise(
     checkpointer: _Checkpointer,
     progress: Progress | None,
     warn: Callable[[str], None] | None,
+    fine: _FineProgram | None = None,
 ) -> tuple[OptimisationResult, tuple[str, ...]]:
-    """Optimise with progress reports and checkpoints; the result and the warnings issued."""
+    """Optimise with progress reports and checkpoints; the result and the warnings issued.
+    Once the optimiser's own programs are compiling (at the first checkpoint), ``fine``
+    starts compiling the resolution check's simulation too."""
     kind = problem.objective
     report_to = progress if progress is not None else _NoProgress()
     report_to.start(
@@ -660,9 +673,14 @@ def _optimise(
         best = float(objective_of_loss(kind, np.asarray(report.best)))
         report_to.update(best, int(np.sum(report.active)))
 
+    def on_step(state: LoopState) -> None:
+        if fine is not None:
+            fine.submit()
+        checkpointer(state)
+
     try:
         opt = optimise(
-            problem, params, optimiser, progress=on_report, resume=resume, on_step=checkpointer
+            problem, params, optimiser, progress=on_report, resume=resume, on_step=on_step
         )
         checkpointer.write(opt.state)
     except _StopSignalError:
@@ -718,6 +736,45 @@ class _NoProgress:
         pass
 
 
+class _FineProgram:
+    """The simulation of the resolution check (``4 N`` samples, :func:`_resolution`), compiled
+    in a background thread (:func:`vswim.optimise.compile_soon`) while the optimiser runs: the
+    program :func:`vswim.simulate` will call on the optimum, lowered for arguments of the same
+    types (the configured robot made concrete, as the optimum will be; a stroke of the shape
+    the problem decodes to). Nothing is compiled where the check is skipped."""
+
+    def __init__(
+        self, cfg: Config, problem: objectives.Problem, params: dict[str, jax.Array]
+    ) -> None:
+        self.cfg, self.problem, self.params = cfg, problem, params
+        self.future: Any = None
+
+    def _lowered(self, shape: tuple[int, int]) -> Any:
+        stroke = vswim.FourierStroke(cos=np.zeros(shape), sin=np.zeros(shape))
+        eps = as_float64("eps", self.cfg.stroke.eps)
+        samples = resolution.check_samples(self.cfg.model.samples)
+        robot, model = self.problem.robot.concrete(), self.cfg.model.model()
+        return aot.lower(_simulate_program, "simulate", robot, stroke, eps, model,
+                         samples=samples)[0]  # fmt: skip
+
+    def submit(self) -> None:
+        """Start compiling (once)."""
+        if self.future is not None:
+            return
+        self.future = False
+        first = jax.tree_util.tree_map(lambda x: x[0], self.params)
+        try:
+            shape = jax.eval_shape(objectives.decode, self.problem, first)[1].cos.shape
+        except Exception:  # nothing to compile ahead: the check goes on as it did
+            return
+        if resolution.within_limits(self.cfg.model.samples, shape[1]):
+            self.future = compile_soon(lambda: self._lowered(shape))
+
+    def wait(self) -> None:
+        """Wait until it is compiled (or failed to: the check compiles it itself)."""
+        ready(self.future or None)
+
+
 def _resolution(
     cfg: Config,
     problem: objectives.Problem,
@@ -757,9 +814,10 @@ def _write_run(
     warnings: tuple[str, ...],
     progress: Progress | None = None,
     warn: Callable[[str], None] | None = None,
+    fine: _FineProgram | None = None,
 ) -> RunResult:
     """Simulate the best start again, check its resolution (:func:`_resolution`) and
-    ``[expect]``, write the results."""
+    ``[expect]``, write the results (``fine``: the check's program, compiling)."""
     figures = cfg.output.figures and not request.no_figures
     kind = problem.objective
     robot, stroke = concrete(*objectives.decode(problem, opt.best_params))
@@ -770,6 +828,8 @@ def _write_run(
         raise RunError(f"the optimised stroke does not simulate: {err}") from err
     _stage(progress, f"checking the resolution at {resolution.check_samples(cfg.model.samples)} "
            "samples")  # fmt: skip
+    if fine is not None:
+        fine.wait()
     checked = _resolution(cfg, problem, robot, stroke, result)
     approach = contact.closest_approach(robot, result, cfg.model.model())
     for text in (resolution.warning(checked), contact.warning(approach, cfg.model.hydro)):
@@ -798,6 +858,8 @@ def _write_run(
     subtitle = describe_run(cfg, problem, robot, mode, mathtext=True)
 
     def draw(directory: Path) -> None:
+        from vswim.app.plots import plot_convergence, plot_curvature_map, write_figures
+
         write_figures(result, robot, directory, subtitle=subtitle)
         plot_convergence(
             objective_of_loss(kind, opt.loss_history),

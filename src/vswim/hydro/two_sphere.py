@@ -75,16 +75,18 @@ Y. Onishi (1984), J. Fluid Mech. 139, 261; M. Stimson & G. B. Jeffery (1926), Pr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from typing import Literal, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vswim._checks import ParameterError, ParameterTypeError, require_x64
-from vswim.hydro.base import ModelLike, get
+from vswim.hydro.base import Model, ModelLike, get
 
 __all__ = [
     "DEFAULT_TOL",
@@ -593,10 +595,8 @@ def model_mobility(model: ModelLike, radii: Sequence[float], dist: float) -> dic
     positions = jnp.array([[0.0, 0.0], [dist, 0.0]], dtype=jnp.float64)
     drag = jnp.array([a1 / r_char, a2 / r_char], dtype=jnp.float64)
     delta = jnp.asarray(1.5 * r_char, dtype=jnp.float64)
-    if resolved.is_resistance:
-        m = np.linalg.inv(np.asarray(resolved.resistance_matrix(positions, drag, delta)))
-    else:
-        m = np.asarray(resolved.coupling_matrix(positions, drag, delta))
+    matrix = np.asarray(_pair_matrix(resolved, positions, drag, delta, resolved.is_resistance))
+    m = np.linalg.inv(matrix) if resolved.is_resistance else matrix
     m = m * (a1 / r_char)
     return {
         "x11": float(m[0, 0]),
@@ -606,6 +606,17 @@ def model_mobility(model: ModelLike, radii: Sequence[float], dist: float) -> dic
         "y12": float(m[1, 3]),
         "y22": float(m[3, 3]),
     }
+
+
+@functools.partial(jax.jit, static_argnums=4)
+def _pair_matrix(
+    model: Model, positions: jax.Array, drag: jax.Array, delta: jax.Array, resistance: bool
+) -> jax.Array:
+    """The model's resistance (``resistance``) or coupling matrix of two spheres, compiled as
+    one program (applied eagerly, its operations would compile a program each)."""
+    if resistance:
+        return model.resistance_matrix(positions, drag, delta)
+    return model.coupling_matrix(positions, drag, delta)
 
 
 def pair_errors(

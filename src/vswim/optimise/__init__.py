@@ -14,6 +14,11 @@ test and the failure codes (:class:`Failure`). Two drivers run it:
 
 For the same problem and starts they reach the same optimum, with the same convergence flags,
 failures and step counts.
+
+:func:`optimise` compiles its three programs (start, step, final evaluation) in two
+background threads as soon as it is called (:func:`precompile`, :func:`compile_soon`), each
+waited for before its first call: on two cores the start and the final evaluation compile
+while the step does.
 """
 
 from vswim.optimise.batch import BatchResult as BatchResult
@@ -23,7 +28,10 @@ from vswim.optimise.host import LoopState as LoopState
 from vswim.optimise.host import OptimisationError as OptimisationError
 from vswim.optimise.host import OptimisationResult as OptimisationResult
 from vswim.optimise.host import StepReport as StepReport
+from vswim.optimise.host import compile_soon as compile_soon
 from vswim.optimise.host import optimise as optimise
+from vswim.optimise.host import precompile as precompile
+from vswim.optimise.host import ready as ready
 from vswim.optimise.host import state_template as state_template
 from vswim.optimise.step import FAILURES as FAILURES
 from vswim.optimise.step import OPTIMISERS as OPTIMISERS
@@ -45,10 +53,13 @@ __all__ = [
     "OptimisationResult",
     "Optimiser",
     "StepReport",
+    "compile_soon",
     "descend",
     "feasible",
     "optimise",
     "optimise_batch",
+    "precompile",
+    "ready",
     "state_template",
     "verdict",
 ]

@@ -31,8 +31,12 @@ run. :func:`optimise` hands the state to ``on_step`` after the start and after e
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextlib
 import functools
+import gc
 import math
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -40,12 +44,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from vswim import _aot as aot
 from vswim.objectives import Evaluation, Problem
 from vswim.optimise.step import (
     Failure,
     Optimiser,
     Rules,
     Status,
+    StepOutput,
     _evaluate_all,
     _start,
     _step,
@@ -162,7 +168,8 @@ class OptimisationResult(NamedTuple):
     @property
     def best_params(self) -> dict[str, jax.Array]:
         """The unconstrained parameters of the best start."""
-        return jax.tree_util.tree_map(lambda x: x[self.best], self.params)
+        # indexed in NumPy: a JAX index would compile a program for each leaf's shape
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(np.asarray(x)[self.best]), self.params)
 
 
 class OptimisationError(FloatingPointError):
@@ -228,17 +235,101 @@ def _host(status: Status) -> Status:
     })  # fmt: skip
 
 
-@functools.partial(jax.jit, static_argnames="rules")
 def _advance(
-    status: Status, step: int, active: Any, previous: Any, out: Any, rules: Rules
+    status: Status, step: int, active: Any, previous: Any, out: StepOutput, rules: Rules
 ) -> Status:
-    """:func:`~vswim.optimise.step.advance`, compiled (one call per step, not one per rule)."""
-    return advance(status, step, active, previous, out, rules)
+    """:func:`~vswim.optimise.step.advance` on host (NumPy) arrays: the same decisions
+    (comparisons and IEEE arithmetic), with no program to compile for them."""
+    fields = ("value", "gnorm", "moved", "restarted", "verdict", "edge")
+    arrays: dict[str, Any] = {name: np.asarray(getattr(out, name)) for name in fields}
+    host = out._replace(**arrays)
+    with np.errstate(invalid="ignore"):  # a start frozen at step 0 compares inf with inf
+        return advance(status, step, active, previous, host, rules, xp=np)
+
+
+#: Threads that compile programs ahead of their first call (:func:`precompile`).
+_COMPILERS: concurrent.futures.ThreadPoolExecutor | None = None
+
+
+def _compilers() -> concurrent.futures.ThreadPoolExecutor:
+    global _COMPILERS
+    if _COMPILERS is None:
+        _COMPILERS = concurrent.futures.ThreadPoolExecutor(
+            max_workers=2, thread_name_prefix="vswim-compile"
+        )
+    return _COMPILERS
+
+
+def compile_soon(lower: Callable[[], Any]) -> concurrent.futures.Future[Any]:
+    """Lower and compile a program in a background thread: ``lower()`` returns a
+    ``jax.stages.Lowered`` (``f.lower(*args)``, with the arguments, or their
+    ``jax.ShapeDtypeStruct``, of the call to come). XLA compiles without holding the GIL, so
+    two programs compile at once on two cores, and a later call of ``f`` with arguments of the
+    same types finds the program compiled (the same program: the results are the same bits).
+    Wait for the future (:func:`ready`) before that call, or it compiles the program again."""
+    return _compilers().submit(lambda: lower().compile())
+
+
+def ready(future: concurrent.futures.Future[Any] | None) -> None:
+    """Wait for a :func:`compile_soon`; a program that failed to compile there is left for
+    its call to compile (and to raise what it raises)."""
+    if future is None:
+        return
+    with contextlib.suppress(Exception):  # the call compiles it again and reports the error
+        future.result()
+
+
+def precompile(
+    problem: Problem, params: dict[str, jax.Array], optimiser: Optimiser = _DEFAULT
+) -> dict[str, concurrent.futures.Future[Any]]:
+    """Compile the three programs of ``optimise(problem, params, optimiser)`` in background
+    threads, two at a time (:func:`compile_soon`): the start, the step and the final
+    evaluation. The step's argument types are the start's results (from its lowering, in this
+    thread). Returns the futures by name (``"start"``, ``"step"``, ``"evaluate"``)."""
+    method = optimiser.method
+    start, (opt_state, value, grad, *_) = aot.lower(_start, "start", problem, params, method=method)
+    active = jax.ShapeDtypeStruct(value.shape, np.dtype(bool))
+
+    def step() -> Any:
+        args = (problem, params, opt_state, value, grad, active)
+        return aot.lower(_step, "step", *args, method=method)[0]
+
+    return {
+        # the largest first, so that the other thread takes the other two meanwhile
+        "step": compile_soon(step),
+        "start": compile_soon(lambda: start),
+        "evaluate": compile_soon(lambda: aot.lower(_evaluate_all, "evaluate", problem, params)[0]),
+    }
+
+
+#: The argument types :func:`optimise` has compiled its programs for in this process.
+_COMPILED_FOR: set[Any] = set()
+
+
+def _first_time(problem: Problem, params: Any, optimiser: Optimiser) -> bool:
+    """Whether :func:`optimise` meets these argument types (tree, shapes, dtypes, method) for
+    the first time in this process: only then does it :func:`precompile` (lowering the three
+    programs again would cost tens of milliseconds a call)."""
+    try:
+        leaves, tree = jax.tree_util.tree_flatten((problem, params))
+        signature = (tree, tuple(jax.typeof(x) for x in leaves), optimiser.method)
+        hash(signature)
+    except Exception:  # an unhashable static field: compile ahead every time
+        return True
+    with _LOCK:
+        first = signature not in _COMPILED_FOR
+        _COMPILED_FOR.add(signature)
+    return first
+
+
+_LOCK = threading.Lock()
 
 
 def _initial_state(problem: Problem, params: Any, optimiser: Optimiser) -> LoopState:
-    opt_state, value, grad, gnorm, verdict = _start(problem, params, optimiser.method)
-    status = _host(initial_status(verdict, gnorm, optimiser.rules))
+    opt_state, value, grad, gnorm, verdict = aot.call(
+        _start, "start", problem, params, method=optimiser.method
+    )
+    status = _host(initial_status(np.asarray(verdict), np.asarray(gnorm), optimiser.rules, xp=np))
     if status.failed.all():
         raise OptimisationError(
             "no starting point has a finite objective and gradient with the spheres apart and "
@@ -279,7 +370,13 @@ def optimise(
             starting point, or every start was frozen on a bad iterate; in the second case
             its ``state`` holds the last good iterates.
     """
+    compiling = {}
+    if resume is None and _first_time(problem, params, optimiser):
+        # (what cannot be traced here raises again, as it did, at the start's own call)
+        with contextlib.suppress(Exception):
+            compiling = precompile(problem, params, optimiser)
     if resume is None:
+        ready(compiling.get("start"))
         state = _initial_state(problem, params, optimiser)
         if on_step is not None:
             on_step(state)
@@ -292,11 +389,13 @@ def optimise(
     gnorms[: state.step + 1] = state.grad_norm_history
     params, opt_state, value, grad = state.params, state.opt_state, state.value, state.grad
     status = state.status
+    ready(compiling.get("step"))
     for k in range(state.step + 1, optimiser.steps + 1):
         active = is_active(status)
         if not active.any():
             break
-        out = _step(problem, params, opt_state, value, grad, jnp.asarray(active), optimiser.method)
+        out = aot.call(_step, "step", problem, params, opt_state, value, grad,
+                       jnp.asarray(active), method=optimiser.method)  # fmt: skip
         status = _host(_advance(status, k, active, losses[k - 1], out, optimiser.rules))
         params, opt_state, value, grad = out.params, out.state, out.value, out.grad
         loss_k, gnorm_k = np.asarray(out.value), np.asarray(out.gnorm)
@@ -314,7 +413,12 @@ def optimise(
         raise OptimisationError(
             "every start stopped on a bad iterate: " + "; ".join(state.failures()), state
         )
-    evaluation = _evaluate_all(problem, state.params)
+    ready(compiling.get("evaluate"))
+    if compiling:
+        # the garbage compiling left (lowered modules, traces) is collected now, not by a full
+        # collection in the middle of the next, compiled solve (0.1 s there)
+        gc.collect()
+    evaluation = aot.call(_evaluate_all, "evaluate", problem, state.params)
     final = np.where(state.failed, np.inf, np.asarray(evaluation.loss))
     return OptimisationResult(
         params=state.params,

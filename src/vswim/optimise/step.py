@@ -378,21 +378,22 @@ def is_active(status: Status) -> Any:
     return ~(status.failed | status.converged)
 
 
-def initial_status(verdict: jax.Array, gnorm: jax.Array, rules: Rules) -> Status:
+def initial_status(verdict: Any, gnorm: Any, rules: Rules, xp: Any = jnp) -> Status:
     """The :class:`Status` at the starting points, from their :func:`verdict` and gradient
     norm: a bad start has failed at step 0; a good one whose gradient norm is at most ``gtol``
-    has converged already."""
-    verdict = jnp.asarray(verdict, dtype=jnp.int64)
+    has converged already. ``xp`` is the array module: ``jax.numpy`` where traced, ``numpy``
+    on the host (the same decisions, without compiling a program for each operation)."""
+    verdict = xp.asarray(verdict, dtype=xp.int64)
     failed = verdict != 0
-    zero = jnp.zeros(failed.shape, dtype=jnp.int64)
+    zero = xp.zeros(failed.shape, dtype=xp.int64)
     return Status(
         failed=failed,
-        converged=~failed & (jnp.asarray(gnorm) <= rules.gtol),
+        converged=~failed & (xp.asarray(gnorm) <= rules.gtol),
         quiet=zero,
         stalls=zero,
         failure=verdict,
-        failure_step=jnp.where(failed, 0, -1).astype(jnp.int64),
-        edge=jnp.zeros(failed.shape, dtype=bool),
+        failure_step=xp.where(failed, 0, -1).astype(xp.int64),
+        edge=xp.zeros(failed.shape, dtype=bool),
     )
 
 
@@ -403,6 +404,7 @@ def advance(
     previous: Any,
     out: StepOutput,
     rules: Rules,
+    xp: Any = jnp,
 ) -> Status:
     """The :class:`Status` after update number ``step`` (1, 2, ...), elementwise over starts.
 
@@ -413,6 +415,8 @@ def advance(
         previous: the scaled loss of each start before the step.
         out: the step's :class:`StepOutput`.
         rules: ``gtol``, ``rtol``, ``patience``.
+        xp: the array module, ``jax.numpy`` (traced, or on device arrays) or ``numpy`` (on
+            host arrays: exact comparisons and IEEE arithmetic, so the same decisions).
 
     A start the step updated is frozen (failed) if the update landed on a bad iterate; it
     counts a refused uphill step (a second in a row: converged, the line search cannot improve
@@ -421,18 +425,18 @@ def advance(
     point with gradient norm at most ``gtol``. Inactive starts keep their flags; their
     counters are reset.
     """
-    verdict = jnp.asarray(out.verdict, dtype=jnp.int64)
+    verdict = xp.asarray(out.verdict, dtype=xp.int64)
     frozen = active & (verdict != 0)
     failed = status.failed | frozen
-    failure = jnp.where(frozen, verdict, status.failure)
-    failure_step = jnp.where(frozen, step, status.failure_step)
-    edge = jnp.where(active, out.edge, status.edge)
+    failure = xp.where(frozen, verdict, status.failure)
+    failure_step = xp.where(frozen, step, status.failure_step)
+    edge = xp.where(active, out.edge, status.edge)
     # a second restart in a row: the line search cannot improve on this point
-    stalls = jnp.where(active & out.restarted, status.stalls + 1, 0)
+    stalls = xp.where(active & out.restarted, status.stalls + 1, 0)
     converged = status.converged | (active & (stalls >= 2))
     # (a start frozen at step 0 compares inf with inf: NaN, not quiet)
-    change = jnp.abs(out.value - previous) <= rules.rtol * jnp.abs(out.value)
-    quiet = jnp.where(active & change, status.quiet + 1, 0)
+    change = xp.abs(out.value - previous) <= rules.rtol * xp.abs(out.value)
+    quiet = xp.where(active & change, status.quiet + 1, 0)
     converged = converged | (
         active & out.moved & ((out.gnorm <= rules.gtol) | (quiet >= rules.patience))
     )

@@ -16,13 +16,17 @@ jax.config.update("jax_enable_x64", True)
 
 def _enable_compile_cache() -> None:
     """Keep compiled programs on disk (``VSWIM_JAX_CACHE``, default ``~/.cache/vswim/jax``;
-    empty disables): compiling an optimiser step takes seconds, running one milliseconds."""
+    empty disables): compiling an optimiser step takes seconds, running one milliseconds.
+
+    Every program is kept, however quick to compile: a run also compiles dozens of small
+    ones (one per JAX operation applied outside a compiled function), 20-100 ms each, which
+    together cost a second or more; read back from the cache they cost a few ms each."""
     import os
 
     cache = os.environ.get("VSWIM_JAX_CACHE", os.path.expanduser("~/.cache/vswim/jax"))
     if cache:
         jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 _enable_compile_cache()
@@ -35,6 +39,7 @@ from collections.abc import Sequence  # noqa: E402
 import numpy as np  # noqa: E402
 
 import vswim  # noqa: E402
+from vswim import _aot  # noqa: E402
 from vswim.app.cli import configs, evaluate, init, reproduce  # noqa: E402
 from vswim.app.cli import run as run_command  # noqa: E402
 from vswim.app.cli import sweep as sweep_command  # noqa: E402
@@ -134,6 +139,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(str(err), EXIT_USAGE)
     except SystemExit as done:  # --help and --version print and exit
         return done.code if isinstance(done.code, int) else EXIT_OK
+    cache = os.environ.get("VSWIM_JAX_CACHE", os.path.expanduser("~/.cache/vswim/jax"))
+    if argv is None and cache and args.command in _EXPORTING:
+        # the vswim command itself (not a call with arguments, as a test makes, which may have
+        # patched what the programs compute): its programs are also kept exported, so that a
+        # later run skips tracing them (vswim._aot)
+        _aot.enable(os.path.join(cache, "exported"))
+    try:
+        return _run(args)
+    finally:
+        _aot.disable()
+
+
+#: The commands whose programs :mod:`vswim._aot` keeps: one process on one device (a sweep
+#: may span processes and devices).
+_EXPORTING = ("run", "evaluate")
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The handler of the parsed command, its errors reported as :func:`main` says."""
     try:
         return int(args.handler(args))
     except (ConfigError, UsageError, SweepUsageError) as err:

@@ -20,7 +20,7 @@ from vswim.app.cli._common import (
 from vswim.app.cli._progress import Bar
 from vswim.app.cli.evaluate import FILES, pull_line, wall_lines
 from vswim.app.config import Config
-from vswim.app.plots import CONVERGENCE
+from vswim.app.figure_files import CONVERGENCE
 from vswim.app.results import efficiency_formula
 from vswim.app.run import CHECKPOINT_SECONDS, run
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import jax
 import numpy as np
 
 from vswim.app.config.sections import Config, ObjectiveConfig
@@ -13,6 +14,10 @@ from vswim.objectives import Problem, coefficient_norm
 from vswim.optimise import Optimiser
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke
+
+#: :func:`vswim.objectives.coefficient_norm` compiled as one program (applied eagerly, each of
+#: its operations would compile one).
+compiled_coefficient_norm = jax.jit(coefficient_norm)
 
 __all__ = ["build_optimiser", "build_problem", "build_robot", "build_stroke", "simulate_initial"]
 
@@ -57,7 +62,7 @@ def _budget_value(cfg: Config, initial_power: Callable[[], float]) -> float:
         return o.power if o.power is not None else initial_power()
     if o.amplitude is not None:
         return o.amplitude
-    return float(coefficient_norm(build_stroke(cfg)))
+    return float(compiled_coefficient_norm(build_stroke(cfg)))
 
 
 def build_problem(cfg: Config) -> Problem:

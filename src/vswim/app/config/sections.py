@@ -687,7 +687,8 @@ class ExpectConfig:
 
     def items(self) -> list[tuple[str, float, float]]:
         """``(key, value, atol)`` of every given key, in :attr:`KEYS` order."""
-        return [(k, *getattr(self, k)) for k in self.KEYS if getattr(self, k) is not None]
+        given = ((k, getattr(self, k)) for k in self.KEYS)
+        return [(k, pair[0], pair[1]) for k, pair in given if pair is not None]
 
     def to_dict(self) -> dict[str, Any]:
         """The given keys, as a TOML-able dict."""

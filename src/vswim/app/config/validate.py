@@ -17,10 +17,17 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
+import jax
 import numpy as np
 
 from vswim import robots
-from vswim.app.config.build import build_problem, build_robot, build_stroke, simulate_initial
+from vswim.app.config.build import (
+    build_problem,
+    build_robot,
+    build_stroke,
+    compiled_coefficient_norm,
+    simulate_initial,
+)
 from vswim.app.config.sections import (
     MAX_SAMPLE_MODES,
     MAX_START_SAMPLES,
@@ -44,13 +51,16 @@ from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, SwimResul
 from vswim.objectives import (
     Problem,
     asymptotic_reference,
-    coefficient_norm,
     decode,
     initial_parameters,
 )
 from vswim.stroke import FourierStroke
 
 __all__ = ["load_config", "parse_config", "validate"]
+
+#: :func:`vswim.objectives.decode` compiled as one program (applied eagerly, each of its
+#: operations would compile one).
+_decode = jax.jit(decode)
 
 
 def validate(cfg: Config, tables: Mapping[str, Table]) -> Config:
@@ -103,7 +113,7 @@ def validate(cfg: Config, tables: Mapping[str, Table]) -> Config:
     if o.budget == "power" and o.power is None:
         o = dataclasses.replace(o, power=float(initial.power))
     if (o.stroke == "harmonic" or o.budget == "amplitude") and o.amplitude is None:
-        o = dataclasses.replace(o, amplitude=float(coefficient_norm(build_stroke(cfg))))
+        o = dataclasses.replace(o, amplitude=float(compiled_coefficient_norm(build_stroke(cfg))))
     cfg = dataclasses.replace(cfg, objective=o)
     problem = _checked_problem(cfg, tables)
     _check_budget_start(cfg, problem, initial, tables["objective"])
@@ -203,7 +213,7 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: T
 def _starting_stroke(problem: Problem, initial: FourierStroke) -> FourierStroke:
     """The stroke the optimiser starts from: ``initial`` brought into the problem's family and
     budget, as concrete arrays (so that :func:`simulate` checks it)."""
-    start = decode(problem, initial_parameters(problem, initial))[1]
+    start = _decode(problem, initial_parameters(problem, initial))[1]
     return FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
 
 
