@@ -8,8 +8,15 @@ coefficients at a fixed L2 norm ``A = sqrt(2)`` (amplitude budget), ``rpy``, ``e
 unconstrained parameters and the same scaled loss as :mod:`vswim.objectives`, and both stopped
 when the relative change of the loss falls below :data:`RTOL`.
 
-``cold_main(NAME)``, run by ``run.py`` in a fresh ``python -c`` process, solves problem NAME
-with vswim and prints one JSON line: its timing includes JAX's compilation (a cold start).
+``cold_main(NAME, method=METHOD)``, run by ``run.py`` in a fresh ``python -c`` process, solves
+problem NAME with vswim's optimiser METHOD (``"lbfgs"``: optax L-BFGS in compiled steps;
+``"lbfgsb"``: SciPy's L-BFGS-B around one compiled value-and-gradient) and prints one JSON
+line: its timing includes JAX's compilation (a cold start).
+
+SciPy's baseline runs with OpenBLAS's default threads and, for a fair comparison with
+``"lbfgsb"`` (which runs L-BFGS-B with one BLAS thread), with one thread in each OpenBLAS
+(``vswim.optimise.lbfgsb.one_blas_thread``): on a loaded two-core machine the thread hand-over
+of L-BFGS-B's small products costs milliseconds an iteration.
 """
 
 from __future__ import annotations
@@ -23,6 +30,9 @@ import baselines
 import numpy as np
 
 RTOL = 1e-10
+#: Each solver's optimum must agree with vswim's "lbfgs" optimum to this relative tolerance
+#: (SciPy's finite differences reach it to about 1e-7).
+AGREE_RTOL = 1e-6
 SAMPLES = 64
 PROBLEMS = {
     "phase": dict(
@@ -70,17 +80,23 @@ def loss_numpy(name: str, x: np.ndarray) -> float:
     return float(-efficiency / (eps**2 * delta**2))
 
 
-def solve_scipy(name: str) -> dict:
-    """L-BFGS-B with SciPy's default finite-difference gradient on the NumPy baseline."""
+def solve_scipy(name: str, one_thread: bool = False) -> dict:
+    """L-BFGS-B with SciPy's default finite-difference gradient on the NumPy baseline (with
+    ``one_thread``: one thread in each OpenBLAS, as vswim's ``"lbfgsb"`` runs it)."""
+    import contextlib
+
     from scipy.optimize import minimize
 
+    from vswim.optimise.lbfgsb import one_blas_thread
+
     start = time.perf_counter()
-    res = minimize(
-        lambda x: loss_numpy(name, x),
-        initial_point(name),
-        method="L-BFGS-B",
-        options={"ftol": RTOL, "gtol": 1e-14, "maxiter": 100_000, "maxfun": 10**7},
-    )
+    with one_blas_thread() if one_thread else contextlib.nullcontext():
+        res = minimize(
+            lambda x: loss_numpy(name, x),
+            initial_point(name),
+            method="L-BFGS-B",
+            options={"ftol": RTOL, "gtol": 1e-14, "maxiter": 100_000, "maxfun": 10**7},
+        )
     return {
         "wall_s": time.perf_counter() - start,
         "iterations": int(res.nit),
@@ -115,13 +131,15 @@ def vswim_problem(name: str):
     return problem, params
 
 
-def solve_vswim(name: str) -> dict:
-    """vswim.optimise (optax L-BFGS, zoom line search) from one start, stopped by RTOL only."""
+def solve_vswim(name: str, method: str = "lbfgs") -> dict:
+    """vswim.optimise with optimiser ``method`` (``"lbfgs"``: optax L-BFGS, zoom line search,
+    compiled steps; ``"lbfgsb"``: SciPy's L-BFGS-B around one compiled value-and-gradient)
+    from one start, stopped by RTOL only."""
     from vswim.optimise import Optimiser, optimise
 
     start = time.perf_counter()
     problem, params = vswim_problem(name)
-    optimiser = Optimiser(name="lbfgs", steps=10_000, gtol=1e-300, rtol=RTOL, patience=1)
+    optimiser = Optimiser(name=method, steps=10_000, gtol=1e-300, rtol=RTOL, patience=1)
     res = optimise(problem, params, optimiser)
     loss = float(res.evaluation.loss[res.best])
     return {
@@ -136,7 +154,9 @@ def solve_vswim(name: str) -> dict:
     }
 
 
-def cold_main(name: str, warm: bool = True, cache: str | None = None) -> None:
+def cold_main(
+    name: str, warm: bool = True, cache: str | None = None, method: str = "lbfgs"
+) -> None:
     """Solve ``name`` with vswim in this (fresh) process; print one JSON line.
 
     With ``cache`` a folder, JAX's persistent compilation cache is kept there (as ``vswim run``
@@ -153,10 +173,12 @@ def cold_main(name: str, warm: bool = True, cache: str | None = None) -> None:
     import vswim  # noqa: F401
 
     imported = time.perf_counter() - t0
-    out = solve_vswim(name)
+    out = solve_vswim(name, method)
     out["import_s"] = imported
+    out["method"] = method
     if warm:  # the same solve again in this process: compiled programs reused
-        out["warm_s"] = solve_vswim(name)["wall_s"]
+        warm_s = [solve_vswim(name, method)["wall_s"] for _ in range(3)]
+        out["warm_s"], out["warm_s_all"] = float(np.median(warm_s)), warm_s
     print(json.dumps(out))
 
 

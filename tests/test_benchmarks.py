@@ -64,3 +64,18 @@ def test_quick_benchmark_runs_and_writes_json(tmp_path):
     assert results["machine"]["cores"] >= 1 and results["machine"]["cpu"]
     assert {"forward", "gradient", "optimum", "scaling", "breakdown", "targets"} <= set(results)
     assert all(row["speedup_vs_numpy"]["median"] > 0 for row in results["forward"])
+
+
+@pytest.mark.parametrize("hydro", ["paper", "rpy"])
+def test_c_limit_matches_simulate(hydro):
+    if not baselines.c_available():
+        pytest.skip(baselines.c_status())
+    x = _inputs()
+    drift, power = _reference(x, hydro, 32)
+    d, p = baselines.simulate_c(*_args(x), hydro=hydro, samples=32)
+    d_only, none = baselines.simulate_c(*_args(x), hydro=hydro, samples=32, power=False)
+    assert none is None
+    # the same closed form in scalar C: rounding differs by ~1e-16 of the velocities averaged
+    for value in (d, d_only):
+        np.testing.assert_allclose(value, drift, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(p, power, rtol=1e-13, atol=0)

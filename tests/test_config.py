@@ -480,6 +480,15 @@ def test_budget_defaults_are_the_initial_strokes_and_are_echoed():
     assert problem.modes == 2 and problem.budget == "power"
 
 
+def test_lbfgsb_is_a_config_optimiser_and_bad_names_list_it(tmp_path):
+    cfg = parse_config({"optimiser": {"name": "lbfgsb", "memory": 7, "steps": 9}})
+    assert build_optimiser(cfg) == Optimiser(name="lbfgsb", memory=7, steps=9)
+    with pytest.raises(ConfigError, match='must be one of "lbfgs", "adam", "lbfgsb"'):
+        parse_config({"optimiser": {"name": "bfgs"}})
+    with pytest.raises(ConfigError, match=r"learning_rate.*applies only to name = .adam."):
+        parse_config({"optimiser": {"name": "lbfgsb", "learning_rate": 0.1}})
+
+
 def test_problem_and_optimiser_are_built_from_the_config():
     cfg = parse_config(
         {

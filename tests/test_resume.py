@@ -231,6 +231,19 @@ def test_resume_refuses_what_would_not_continue_the_same_run(reference, tmp_path
     assert not (tmp_path / "elsewhere").exists()
 
 
+def test_lbfgsb_run_refuses_to_resume_naming_the_optimiser(tmp_path):
+    config = tmp_path / "lbfgsb.toml"
+    config.write_text(CONFIG.replace('name = "lbfgs"', 'name = "lbfgsb"'))
+    out = tmp_path / "run"
+    status, _, stderr = run_cli(["run", str(config), "--out", str(out)])
+    assert status == 0, stderr
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    status, stdout, stderr = run_cli(["run", str(config), "--resume", str(out)])
+    assert status == 2 and stdout == "" and stderr.count("\n") == 1
+    assert '[optimiser] name = "lbfgsb"' in stderr and "without --resume" in stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
 def test_checkpoint_write_is_atomic_and_durable(tmp_path, monkeypatch):
     target = tmp_path / checkpoint.NAME
     write_atomic(target, b"old")

@@ -156,6 +156,8 @@ _PHI = {"low": 0.5, "high": 2.5, "num": 3}
          'stroke = "fixed"'),
         (_doc({"rho": [0.2, 0.3]}, {"mode": "optimise"}, objective={"geometry": ["rho"]}),
          "[sweep.axes] rho", "is optimised"),
+        (_doc({"Phi": _PHI}, {"mode": "optimise"}, optimiser={"name": "lbfgsb"}),
+         "[sweep] mode", '[optimiser] name = "lbfgsb" is driven from the host'),
         (_doc({"Phi": _PHI}, {"kind": "random"}), "[sweep] points", "required"),
         (_doc({"Phi": _PHI}, {"seed": 3}), "[sweep] seed", 'only to kind = "random"'),
         (_doc({"Phi": _PHI}, {"chunk": 0}), "[sweep] chunk", ">= 1"),

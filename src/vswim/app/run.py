@@ -619,6 +619,12 @@ def run(
                 "versions": versions(),
             }
             state = None
+            if request.header is not None and not optimiser.compiled:
+                raise UsageError(
+                    f'cannot resume {str(folder)!r}: [optimiser] name = "{optimiser.name}" '
+                    "(SciPy's L-BFGS-B) cannot continue a run mid-way; run it without --resume "
+                    'to start afresh, or use name = "lbfgs" for a resumable run'
+                )
             if request.header is not None:
                 _check_resumable(request.header, meta, folder)
                 step = int(request.header["step"])

@@ -1,5 +1,5 @@
 """Gradient-based optimisation of a :class:`~vswim.objectives.Problem` from many starts at once:
-one optimiser, two drivers.
+the optimisers and their drivers.
 
 Contract. :mod:`vswim.optimise.step` holds the optimiser once: its settings
 (:class:`Optimiser`), the compiled update (one optax update, Adam or L-BFGS with a zoom line
@@ -14,6 +14,12 @@ test and the failure codes (:class:`Failure`). Two drivers run it:
 
 For the same problem and starts they reach the same optimum, with the same convergence flags,
 failures and step counts.
+
+A third optimiser, ``"lbfgsb"`` (:mod:`vswim.optimise.lbfgsb`), is SciPy's L-BFGS-B driven
+from the host around one compiled value-and-gradient of the scaled loss: :func:`optimise` runs
+it (with the same result, progress and stopping rules, but no ``resume``), the batch driver
+does not (:data:`COMPILED` lists the optimisers both drivers run, :data:`HOST_DRIVEN` the
+others).
 
 :func:`optimise` compiles its three programs (start, step, final evaluation) in two
 background threads as soon as it is called (:func:`precompile`, :func:`compile_soon`), each
@@ -33,7 +39,9 @@ from vswim.optimise.host import optimise as optimise
 from vswim.optimise.host import precompile as precompile
 from vswim.optimise.host import ready as ready
 from vswim.optimise.host import state_template as state_template
+from vswim.optimise.step import COMPILED as COMPILED
 from vswim.optimise.step import FAILURES as FAILURES
+from vswim.optimise.step import HOST_DRIVEN as HOST_DRIVEN
 from vswim.optimise.step import OPTIMISERS as OPTIMISERS
 from vswim.optimise.step import Failure as Failure
 from vswim.optimise.step import Optimiser as Optimiser
@@ -44,7 +52,9 @@ from vswim.optimise.step import feasible as feasible
 from vswim.optimise.step import verdict as verdict
 
 __all__ = [
+    "COMPILED",
     "FAILURES",
+    "HOST_DRIVEN",
     "OPTIMISERS",
     "BatchResult",
     "Failure",

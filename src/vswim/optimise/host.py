@@ -360,7 +360,8 @@ def optimise(
         progress: called after every step with a :class:`StepReport` (for a progress bar).
         resume: a :class:`LoopState` of an earlier call with the same ``problem``, ``params``
             and ``optimiser``: the loop continues from it (and ``params`` is not used), to the
-            very bits of the uninterrupted run.
+            very bits of the uninterrupted run (the compiled optimisers only: ``"lbfgsb"``
+            cannot resume, a ``ValueError``).
         on_step: called with the :class:`LoopState` after the start (step 0, not when
             resuming) and after every step, e.g. to write a checkpoint; an exception it raises
             stops the loop and propagates. The state's arrays must not be modified.
@@ -370,6 +371,15 @@ def optimise(
             starting point, or every start was frozen on a bad iterate; in the second case
             its ``state`` holds the last good iterates.
     """
+    if not optimiser.compiled:  # driven from the host: vswim.optimise.lbfgsb
+        if resume is not None:
+            raise ValueError(
+                f"optimiser {optimiser.name!r} cannot resume a run: SciPy's L-BFGS-B cannot be "
+                "restarted mid-run with its memory"
+            )
+        from vswim.optimise import lbfgsb
+
+        return lbfgsb.optimise(problem, params, optimiser, progress=progress, on_step=on_step)
     compiling = {}
     if resume is None and _first_time(problem, params, optimiser):
         # (what cannot be traced here raises again, as it did, at the start's own call)

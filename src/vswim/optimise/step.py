@@ -38,7 +38,9 @@ from vswim._checks import ParameterError
 from vswim.objectives import Evaluation, Problem, evaluate, loss
 
 __all__ = [
+    "COMPILED",
     "FAILURES",
+    "HOST_DRIVEN",
     "OPTIMISERS",
     "Failure",
     "Optimiser",
@@ -53,7 +55,14 @@ __all__ = [
     "verdict",
 ]
 
-OPTIMISERS: tuple[str, ...] = ("lbfgs", "adam")
+#: The optimisers whose update is a compiled optax step, run by both drivers
+#: (:func:`vswim.optimise.optimise` and :func:`vswim.optimise.optimise_batch`).
+COMPILED: tuple[str, ...] = ("lbfgs", "adam")
+#: The optimisers driven from the host around one compiled value-and-gradient of the scaled
+#: loss (``"lbfgsb"``: SciPy's L-BFGS-B, :mod:`vswim.optimise.lbfgsb`): the host driver only,
+#: and no resumption mid-run.
+HOST_DRIVEN: tuple[str, ...] = ("lbfgsb",)
+OPTIMISERS: tuple[str, ...] = COMPILED + HOST_DRIVEN
 
 
 class Failure(enum.IntEnum):
@@ -102,14 +111,16 @@ class Optimiser:
     """Optimiser settings.
 
     Attributes:
-        name: ``"lbfgs"`` (optax L-BFGS, zoom line search) or ``"adam"``.
+        name: ``"lbfgs"`` (optax L-BFGS, zoom line search, compiled steps), ``"adam"``, or
+            ``"lbfgsb"`` (SciPy's L-BFGS-B driven from the host around one compiled
+            value-and-gradient, :mod:`vswim.optimise.lbfgsb`; host driver only).
         learning_rate: Adam's step size (L-BFGS chooses its own by line search).
         steps: the most updates per start.
         gtol: stop a start when ``|grad loss| <= gtol`` (loss scaled to order one).
         rtol: stop a start when ``|loss_k - loss_{k-1}| <= rtol * |loss_k|`` for ``patience``
             consecutive steps.
         patience: see ``rtol``.
-        memory: L-BFGS history size.
+        memory: L-BFGS history size (L-BFGS-B's ``maxcor``).
     """
 
     name: str = "lbfgs"
@@ -140,6 +151,12 @@ class Optimiser:
         return (self.name, self.learning_rate, self.memory)
 
     @property
+    def compiled(self) -> bool:
+        """Whether the update is a compiled optax step (:data:`COMPILED`: both drivers,
+        resumable); otherwise the host drives it (:data:`HOST_DRIVEN`)."""
+        return self.name in COMPILED
+
+    @property
     def rules(self) -> Rules:
         """What the stopping rules depend on."""
         return Rules(self.gtol, self.rtol, self.patience)
@@ -151,6 +168,11 @@ class Optimiser:
 
 def _transformation(method: tuple[str, float, int]) -> optax.GradientTransformationExtraArgs:
     name, learning_rate, memory = method
+    if name not in COMPILED:
+        raise ValueError(
+            f"optimiser {name!r} is driven from the host (vswim.optimise.optimise), it has no "
+            "compiled update (no optimise_batch, no compiled step)"
+        )
     if name == "adam":
         return optax.adam(learning_rate)
     return optax.lbfgs(memory_size=memory)

@@ -48,8 +48,9 @@ write the results to DIR.
                         only)
             "fixed"     the [stroke] initial stroke; only the geometry is free
   geometry  e.g. ["Phi", "rho"], within Phi_bounds and rho_bounds
-[optimiser] says how: name ("lbfgs" or "adam"), steps, tolerance (on the gradient norm of
-the scaled objective), rtol and patience (relative change), starts. Start 0 is the [stroke]
+[optimiser] says how: name ("lbfgs", "adam", or "lbfgsb": SciPy's L-BFGS-B around one
+compiled gradient, quickest from cold, no --resume), steps, tolerance (on the gradient norm
+of the scaled objective), rtol and patience (relative change), starts. Start 0 is the [stroke]
 initial stroke; starts 1.. are random (seed [stroke] seed), all optimised at once. The best
 start is reported, and simulated again with vswim.simulate: the drift, power and efficiency
 written are exactly what simulate gives for the written robot and stroke.

@@ -56,10 +56,12 @@ key is optional and has the default below; anything else is an error. Sections a
     ``geometry``: array from ``"Phi"``, ``"rho"`` (default ``[]``); ``Phi_bounds`` (default
     ``[pi/6, 5 pi/6]``) and ``rho_bounds`` (default ``[0.01, 100]``) where they apply.
 ``[optimiser]`` (see :class:`OptimiserConfig`)
-    ``name``: ``"lbfgs"`` (default) or ``"adam"``; ``learning_rate`` (Adam only, default
-    0.05); ``memory`` (L-BFGS only, default 10); ``steps`` (default 200); ``tolerance`` on the
-    gradient norm of the scaled objective (default ``1e-9``); ``rtol`` (default ``1e-13``) and
-    ``patience`` (default 5) on its relative change; ``starts`` (default 1).
+    ``name``: ``"lbfgs"`` (default), ``"adam"`` or ``"lbfgsb"`` (SciPy's L-BFGS-B around one
+    compiled value-and-gradient; ``vswim run`` only, no ``--resume``); ``learning_rate`` (Adam
+    only, default 0.05); ``memory`` (L-BFGS and L-BFGS-B, default 10); ``steps`` (default
+    200); ``tolerance`` on the gradient norm of the scaled objective (default ``1e-9``);
+    ``rtol`` (default ``1e-13``) and ``patience`` (default 5) on its relative change;
+    ``starts`` (default 1).
 ``[expect]`` (optional, see :class:`ExpectConfig`)
     Reference values ``[value, atol]`` that a run is checked against: ``Phi``, ``rho``,
     ``theta``, ``scaled_value``, and ``analytic_relative = [0, atol]``.

@@ -551,9 +551,12 @@ class OptimiserConfig:
     """``[optimiser]``: how ``vswim run`` optimises (:class:`vswim.optimise.Optimiser`).
 
     Attributes:
-        name: ``"lbfgs"`` (optax L-BFGS with a zoom line search) or ``"adam"``.
+        name: ``"lbfgs"`` (optax L-BFGS with a zoom line search), ``"adam"``, or ``"lbfgsb"``
+            (SciPy's L-BFGS-B driven from the host around one compiled value-and-gradient:
+            the quickest from cold; ``vswim run`` only, no ``--resume``;
+            :mod:`vswim.optimise.lbfgsb`).
         learning_rate: Adam's step size (``"adam"`` only; default 0.05).
-        memory: L-BFGS history size (``"lbfgs"`` only; default 10).
+        memory: L-BFGS history size (``"lbfgs"`` and ``"lbfgsb"``; default 10).
         steps: the most updates per start.
         tolerance: a start stops when the gradient norm of the scaled objective (order one:
             ``V / (eps^2 delta)`` or ``E / (eps^2 delta^2)``) is at most this.
@@ -588,7 +591,7 @@ class OptimiserConfig:
         t.check_keys(cls.KEYS)
         name = t.get_str("name", cls.name, OPTIMISERS)
         if name == "adam":
-            t.forbid("memory", 'applies only to name = "lbfgs"')
+            t.forbid("memory", 'applies only to name = "lbfgs" or "lbfgsb"')
             learning_rate, memory = t.get_float("learning_rate", 0.05), None
         else:
             t.forbid("learning_rate", 'applies only to name = "adam" (L-BFGS uses a line search)')

@@ -43,6 +43,7 @@ from vswim.app.sweep.points import (
 )
 from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, simulate
 from vswim.hydro import ALL_MODELS, model_class
+from vswim.optimise.step import COMPILED
 
 __all__ = [
     "AXES",
@@ -453,7 +454,16 @@ def _check_end(spec: SweepSpec, model: str, axis: Axis, value: float, t: Table) 
 
 
 def _check_optimise(spec: SweepSpec, t: Table) -> None:
-    """The base problem and its starting points exist (the base config checked them)."""
+    """The base problem and its starting points exist (the base config checked them), and
+    its optimiser runs in the sweep's compiled loop (:func:`vswim.optimise.optimise_batch`)."""
+    name = spec.base.optimiser.name
+    if name not in COMPILED:
+        raise t.error(
+            "mode",
+            f"optimises every point in one compiled program, by the optimisers "
+            f'{", ".join(map(json.dumps, COMPILED))}; [optimiser] name = "{name}" is driven '
+            "from the host, for vswim run only",
+        )
     try:
         starting_points(spec.base, build_problem(spec.base))
     except (TypeError, ValueError) as err:  # pragma: no cover - parse_config checked these
