@@ -25,15 +25,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import jax
 import matplotlib as mpl
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
+from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.colors import Normalize
 from matplotlib.contour import ContourSet
 from matplotlib.figure import Figure, FigureBase
-from matplotlib.patches import Circle
+from matplotlib.image import imsave
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
@@ -68,6 +70,10 @@ _PHASE_CMAP = "viridis"
 _TIME_LABEL = r"time $t$ [$1/\omega$]"
 _POWER_UNIT = r"$6\pi\eta R_{\mathrm{char}} L^2\omega^2$"
 
+#: :func:`vswim.trajectory.turns` compiled as one program (applied eagerly, each of its
+#: operations would compile one).
+_turns = jax.jit(turns)
+
 
 def _shape_labels(robot: Robot) -> tuple[tuple[str, str], tuple[str, str]]:
     """``(symbol, unit)`` of the first two shape coordinates, in mathtext (the pair the
@@ -99,7 +105,7 @@ def _new_figure(width: float, height: float, caption: str | None = None) -> Figu
     out on it keep clear of the caption); :func:`_save` saves and returns the whole figure."""
     lines = _wrap(caption, int(15 * width)) if caption else []
     extra = (len(lines) * 1.3 * _CAPTION_SIZE + 8.0) / 72.0 if lines else 0.0  # inches
-    fig = _Figure(figsize=(width, height + extra), layout="constrained")
+    fig = _Figure(figsize=(width, height + extra), dpi=_DPI, layout="constrained")
     FigureCanvasAgg(fig)
     if not lines:
         return fig
@@ -111,8 +117,15 @@ def _new_figure(width: float, height: float, caption: str | None = None) -> Figu
 
 
 def _png(fig: Figure) -> bytes:
+    """The PNG of ``fig`` at its own resolution, drawn once: ``savefig`` would draw a laid-out
+    figure twice (once without rendering, for the layout, then to render it)."""
+    canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)
+    canvas.draw()  # lays the figure out, then renders it
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=_DPI)
+    # zlib level 1, not 6: a third quicker to encode, files about 5% larger
+    imsave(buffer, canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi,
+           pil_kwargs={"compress_level": 1})  # fmt: skip
     return buffer.getvalue()
 
 
@@ -286,7 +299,7 @@ def plot_time_series(
     ax_u, ax_p = axes[-2], axes[-1]
     amplitude = float(np.max(np.abs(ux)))
     ax_u.plot(t, ux, color="tab:purple", lw=1.6, label=r"$U_x(t)$")
-    if bool(turns(result)):
+    if bool(_turns(result)):
         # a robot that turns: its body-frame mean <U_x> is not a lab-frame drift
         w = np.asarray(result.body_velocity)
         ax_u.plot(t, _closed(w[:, 1]), color="tab:cyan", lw=1.2, label=r"$U_y(t)$")
@@ -324,15 +337,32 @@ def plot_time_series(
     return _save(fig, path)
 
 
-def _draw_robot(
-    ax, centres: np.ndarray, radii: np.ndarray, arms: Sequence[tuple[int, int]], colour
-):
-    for nu, mu in arms:
-        ax.plot(*np.stack([centres[nu], centres[mu]]).T, color=colour, lw=1.2)
-    for centre, a in zip(centres, radii, strict=True):
-        ax.add_patch(
-            Circle(tuple(centre), a, facecolor=(*colour[:3], 0.3), edgecolor=colour, lw=1.2)
-        )
+def _draw_robots(
+    ax,
+    robots: Sequence[tuple[np.ndarray, Any]],
+    radii: np.ndarray,
+    arms: Sequence[tuple[int, int]],
+) -> None:
+    """Draw each ``(centres, colour)`` of ``robots`` on ``ax``: its spheres of ``radii`` as
+    translucent discs, its ``arms`` as lines above every disc."""
+    # one collection of discs and one of arms, not a patch per sphere and a line per arm: each
+    # artist costs its own setup and draw call
+    centres = np.concatenate([c for c, _ in robots])
+    size = np.tile(radii, len(robots))
+    spheres = EllipseCollection(
+        2.0 * size, 2.0 * size, 0.0, units="xy", offsets=centres, offset_transform=ax.transData,
+        linewidths=1.2, facecolors=[(*colour[:3], 0.3) for _, colour in robots for _ in radii],
+        edgecolors=[colour for _, colour in robots for _ in radii],
+    )  # fmt: skip
+    ax.add_collection(spheres)
+    # the collection's data limits hold only the centres: the autoscaled view takes the discs
+    ax.update_datalim(np.concatenate([centres - size[:, None], centres + size[:, None]]))
+    lines = LineCollection(
+        [c[[nu, mu]] for c, _ in robots for nu, mu in arms],
+        colors=[colour for _, colour in robots for _ in arms],
+        linewidths=1.2, capstyle="projecting", joinstyle="round", zorder=2,
+    )  # fmt: skip
+    ax.add_collection(lines)
 
 
 def _swing(x: np.ndarray, scale: float) -> float:
@@ -391,9 +421,10 @@ def plot_snapshots(
     for ax, zoom in zip(axes, (None, *zooms), strict=True):
         # Shift per snapshot (collinear robots only): a few radii in a zoom, 0.25 L otherwise.
         spacing = 0.0 if not collinear else 0.25 if zoom is None else 3.0 * float(radii.max())
-        for rank, j in enumerate(idx):
-            shifted = positions[j] + np.array([0.0, -spacing * rank])
-            _draw_robot(ax, shifted, radii, robot.arm_pairs, cmap(norm(tau[j])))
+        shifts = np.array([0.0, -spacing]) * np.arange(snapshots)[:, None]
+        _draw_robots(ax, [(positions[j] + shift, cmap(norm(tau[j])))
+                          for j, shift in zip(idx, shifts, strict=True)],
+                     radii, robot.arm_pairs)  # fmt: skip
         drop = spacing * tau * snapshots / (2.0 * np.pi)
         for nu in range(n_spheres):
             ax.plot(positions[:, nu, 0], positions[:, nu, 1] - drop, color="black", lw=0.8,
@@ -441,7 +472,7 @@ def plot_snapshots(
         )
     else:
         comparison = f"{ratio:.2g} times the {swing:.3g} $L$ swing of sphere 0 in $x$"
-    if bool(turns(result)):  # the net motion is d and a turn, not 2 pi V
+    if bool(_turns(result)):  # the net motion is d and a turn, not 2 pi V
         net_text = (
             rf"net displacement per period $|d|$ = {net:.3g} $L$ and rotation "
             rf"$\Delta\alpha$ = {float(result.rotation):.3g} rad"
@@ -502,8 +533,9 @@ def plot_trajectory(
     cmap = mpl.colormaps[_PHASE_CMAP]
     fig = _new_figure(7.5, 7.0, subtitle)
     ax = fig.add_subplot()
-    for k in range(periods):
-        _draw_robot(ax, positions[k * n], radii, robot.arm_pairs, cmap(k / max(periods, 1)))
+    colours = [cmap(k / max(periods, 1)) for k in range(periods)]
+    _draw_robots(ax, [(positions[k * n], colours[k]) for k in range(periods)], radii,
+                 robot.arm_pairs)  # fmt: skip
     ax.plot(origin[:, 0], origin[:, 1], color="black", lw=0.8, label="path of sphere 0")
     ax.plot(poses[:, 0], poses[:, 1], "o", color="tab:red", ms=4, label="end of each period")
     radius = float(traj.radius)

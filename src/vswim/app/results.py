@@ -8,9 +8,11 @@ Units: drift in ``L omega``, power in ``6 pi eta R_char L^2 omega^2``, lengths i
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -503,6 +505,24 @@ def run_payload(
     }
 
 
+@contextlib.contextmanager
+def _heap_frozen() -> Iterator[None]:
+    """Exempt the objects alive on entry from garbage collection until exit (``gc.freeze``).
+
+    Importing matplotlib and drawing create enough objects to set off full collections, and
+    each one walks the whole heap of JAX and the run (about 0.07 s each, three per run);
+    frozen, they walk only what the drawing made. A heap someone else froze is left as it is.
+    """
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
 def write_results(
     out: Path,
     payload: Mapping[str, Any],
@@ -515,5 +535,6 @@ def write_results(
     out.mkdir(parents=True, exist_ok=True)
     npz = write_atomic(out / NPZ, npz_bytes(arrays), durable=False)
     if draw is not None:
-        draw(out)
+        with _heap_frozen():
+            draw(out)
     return [write_atomic(out / JSON, json_bytes(payload), durable=False), npz]
