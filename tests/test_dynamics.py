@@ -719,7 +719,7 @@ def test_no_recompilation_for_new_values():
     assert _simulate_jit._cache_size() == before
 
 
-@pytest.mark.parametrize("hydro", ["paper", "rpy"])
+@pytest.mark.parametrize("hydro", ["paper", pytest.param("rpy", marks=pytest.mark.slow)])
 def test_v_robot_cos_sin_gives_the_complex_exponentials_numbers_bit_for_bit(hydro, monkeypatch):
     """mirror_instantaneous takes cos phi, sin phi from jnp.cos and jnp.sin (vswim.robots.v.
     _cos_sin) where it used the parts of exp(i phi) (_rotation), which it still differentiates:

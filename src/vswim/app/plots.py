@@ -477,6 +477,8 @@ def plot_snapshots(
             rf"net displacement per period $|d|$ = {net:.3g} $L$ and rotation "
             rf"$\Delta\alpha$ = {float(result.rotation):.3g} rad"
         )
+        # the comparison in brief: with the rotation the full one is wider than the figure
+        comparison = f"{ratio:.2g} times the swing of sphere 0 in $x$"
     else:
         net_text = rf"net displacement per period $2\pi V$ = {net:.3g} $L$"
     _title(
