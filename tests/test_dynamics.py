@@ -717,37 +717,3 @@ def test_no_recompilation_for_new_values():
             vswim.VRobot(phi, 0.5, 0.02), vswim.harmonic_stroke(phi), eps=0.05, samples=20
         )
     assert _simulate_jit._cache_size() == before
-
-
-@pytest.mark.parametrize("hydro", ["paper", pytest.param("rpy", marks=pytest.mark.slow)])
-def test_v_robot_cos_sin_gives_the_complex_exponentials_numbers_bit_for_bit(hydro, monkeypatch):
-    """mirror_instantaneous takes cos phi, sin phi from jnp.cos and jnp.sin (vswim.robots.v.
-    _cos_sin) where it used the parts of exp(i phi) (_rotation), which it still differentiates:
-    every field of simulate, batched or not, and the gradient must be unchanged to the last bit."""
-    from vswim.robots import v
-
-    rng = np.random.default_rng(3)
-    cos, sin = (rng.normal(size=(4, 2, 3)) * 0.4 for _ in range(2))
-    Phi, rho = jnp.array([1.1, 1.4, 1.7, 2.0]), jnp.array([0.3, 0.6, 0.9, 1.2])
-
-    def run(Phi, rho, c, s):
-        return vswim.simulate(vswim.VRobot(Phi, rho, 0.02), vswim.FourierStroke(c, s),
-                              eps=0.15, hydro=hydro, samples=40)  # fmt: skip
-
-    def evaluate():
-        jax.clear_caches()  # simulate's jitted program was traced with the other cos, sin
-        out = []
-        for inputs, wrap in (((Phi[0], rho[0], cos[0], sin[0]), lambda f: f),
-                             ((Phi, rho, cos, sin), jax.vmap)):  # fmt: skip
-            out.append([x for x in jax.jit(wrap(run))(*inputs) if x is not None])
-            grad = jax.grad(lambda *a: run(*a).efficiency, argnums=(0, 1, 2, 3))
-            out.append(list(jax.jit(wrap(grad))(*inputs)))
-        return out
-
-    new = evaluate()
-    monkeypatch.setattr(v, "_cos_sin", v._rotation)
-    old = evaluate()
-    jax.clear_caches()
-    for new_part, old_part in zip(new, old, strict=True):
-        for a, b in zip(new_part, old_part, strict=True):
-            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

@@ -204,31 +204,6 @@ def _reference(value: Any, formula: str, **stroke: Any) -> dict[str, Any]:
     return {"value": float(value), "formula": formula} | {k: float(v) for k, v in stroke.items()}
 
 
-def _rotation(phi: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``(cos phi, sin phi)`` as the parts of one complex exponential: in a gradient XLA then
-    evaluates the pair once per sample instead of copying it into every fused kernel (3x
-    cheaper). XLA splits ``exp(i phi)`` into ``exp(0) (cos phi + i sin phi)``, so the values
-    are exactly those of ``jnp.cos`` and ``jnp.sin``."""
-    rotation = jnp.exp(1j * phi)
-    return jnp.real(rotation), jnp.imag(rotation)
-
-
-@jax.custom_jvp
-def _cos_sin(phi: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``(cos phi, sin phi)``: evaluated directly, and differentiated as :func:`_rotation`.
-
-    The same numbers either way; evaluated alone, ``jnp.cos`` and ``jnp.sin`` spare the forward
-    pass the two ``exp(0)`` of the complex form and the kernels that hold them, while a
-    derivative (its primal included) is :func:`_rotation`'s, operation for operation.
-    """
-    return jnp.cos(phi), jnp.sin(phi)
-
-
-@_cos_sin.defjvp
-def _cos_sin_jvp(primals, tangents):
-    return jax.jvp(_rotation, primals, tangents)
-
-
 def mirror_instantaneous(
     robot: VRobot, q: jax.Array, q_rate: jax.Array, hydro: ModelLike
 ) -> Instant:
@@ -250,7 +225,10 @@ def mirror_instantaneous(
     hydro = hydro_models.get(hydro)
     l, phi = q[0], q[1]
     dl, dphi = q_rate[0], q_rate[1]
-    cos, sin = _cos_sin(phi)
+    # one complex exponential rather than jnp.cos and jnp.sin: XLA then evaluates the pair once
+    # per sample in a gradient too, instead of copying it into every fused kernel (3x cheaper)
+    rotation = jnp.exp(1j * phi)
+    cos, sin = jnp.real(rotation), jnp.imag(rotation)
     u = dl * cos - l * sin * dphi  # velocity of sphere 1 relative to sphere 0
     w = dl * sin + l * cos * dphi
     radii = robot.drag_radii()
