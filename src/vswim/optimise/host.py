@@ -165,6 +165,25 @@ class OptimisationResult(NamedTuple):
     failure_step: np.ndarray
     state: LoopState
 
+    @classmethod
+    def of(cls, state: LoopState, evaluation: Evaluation) -> OptimisationResult:
+        """The result of the final ``state`` of the starts and the ``evaluation`` of their
+        parameters: the best is the lowest final loss among the starts that did not fail."""
+        final = np.where(state.failed, np.inf, np.asarray(evaluation.loss))
+        return cls(
+            params=state.params,
+            evaluation=evaluation,
+            best=int(np.argmin(final)),
+            loss_history=state.loss_history,
+            grad_norm_history=state.grad_norm_history,
+            converged=state.converged,
+            failed=state.failed,
+            steps_taken=state.step,
+            failure=state.failure,
+            failure_step=state.failure_step,
+            state=state,
+        )
+
     @property
     def best_params(self) -> dict[str, jax.Array]:
         """The unconstrained parameters of the best start."""
@@ -429,17 +448,4 @@ def optimise(
         # collection in the middle of the next, compiled solve (0.1 s there)
         gc.collect()
     evaluation = aot.call(_evaluate_all, "evaluate", problem, state.params)
-    final = np.where(state.failed, np.inf, np.asarray(evaluation.loss))
-    return OptimisationResult(
-        params=state.params,
-        evaluation=evaluation,
-        best=int(np.argmin(final)),
-        loss_history=state.loss_history,
-        grad_norm_history=state.grad_norm_history,
-        converged=state.converged,
-        failed=state.failed,
-        steps_taken=state.step,
-        failure=state.failure,
-        failure_step=state.failure_step,
-        state=state,
-    )
+    return OptimisationResult.of(state, evaluation)

@@ -409,18 +409,4 @@ def optimise(
         raise OptimisationError(
             "every start stopped on a bad iterate: " + "; ".join(state.failures()), state
         )
-    evaluation = _stack([p.evaluation for p in run.point])
-    final = np.where(state.failed, np.inf, np.asarray(evaluation.loss))
-    return OptimisationResult(
-        params=state.params,
-        evaluation=evaluation,
-        best=int(np.argmin(final)),
-        loss_history=state.loss_history,
-        grad_norm_history=state.grad_norm_history,
-        converged=state.converged,
-        failed=state.failed,
-        steps_taken=state.step,
-        failure=state.failure,
-        failure_step=state.failure_step,
-        state=state,
-    )
+    return OptimisationResult.of(state, _stack([p.evaluation for p in run.point]))
