@@ -18,8 +18,9 @@ import pytest
 from jax.test_util import check_grads
 
 import vswim
+from vswim._linalg import UNROLLED_MAX
 from vswim.balance import instantaneous_general
-from vswim.robots.linear import UNROLLED_MAX_SPHERES, collinear_instantaneous
+from vswim.robots.linear import collinear_instantaneous
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -124,7 +125,7 @@ def _check_same(fast, full):
 
 
 @pytest.mark.parametrize("hydro", vswim.MODELS)
-@pytest.mark.parametrize("n", [4, UNROLLED_MAX_SPHERES + 2])
+@pytest.mark.parametrize("n", [4, UNROLLED_MAX + 2])
 def test_axial_solve_equals_the_general_solve(hydro, n):
     rng = np.random.default_rng(n)
     batch = 4

@@ -1,23 +1,40 @@
-"""Small dense linear algebra written out element by element.
+"""Dense linear algebra for the model matrices: small systems unrolled, large ones by LAPACK.
 
-The systems of the dynamics are tiny (6 x 6 mobilities, 3 x 3 rigid-body balances) and solved
-once per time sample, so a batched LAPACK call per sample is mostly overhead on the CPU. Gaussian
-elimination unrolled into a fixed sequence of elementwise operations is fused by XLA across the
-whole batch. No pivoting is needed: the matrices have dominant positive diagonals (the
-self-mobility ``1 / R_nu`` or self-resistance ``R_nu`` of each sphere against couplings of order
-``delta``, and ``T^T R T``), so no leading minor vanishes; they need not be positive definite
-(the paper's first-order resistance is not, for large ``delta``).
+The systems of the dynamics are solved once per time sample: ``2n x 2n`` mobilities,
+``3 x 3`` rigid-body balances, the ``n x n`` axial systems of chains and the normal blocks of a
+wall. Up to :data:`UNROLLED_MAX` unknowns, Gaussian elimination written out element by element
+is a fixed sequence of elementwise operations that XLA fuses across the whole batch of samples,
+which is faster on the CPU than a batched LAPACK call per sample; its program grows as the cube
+of the size, so beyond it LAPACK takes over (``jnp.linalg.solve``, LU with partial pivoting,
+and a Cholesky factorisation for the definiteness). The crossover was measured with
+``benchmarks/crossover.py`` (benchmarks/README.md).
+
+No pivoting is needed in the unrolled elimination: the matrices have dominant positive
+diagonals (the self-mobility ``1 / R_nu`` or self-resistance ``R_nu`` of each sphere against
+couplings of order ``delta``, and ``T^T R T``), so no leading minor vanishes; they need not be
+positive definite (the paper's first-order resistance is not, for large ``delta``).
+
+Every solve is differentiated implicitly (``jax.lax.custom_linear_solve``): the derivative of
+``x = m^-1 b`` is one more solve with ``m`` or its transpose, not the derivative of the
+elimination's operations, so a gradient's program grows no faster than the solve's.
 """
 
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 
-__all__ = ["smallest_pivot", "solve_small"]
+__all__ = ["UNROLLED_MAX", "smallest_pivot", "solve", "solve_small"]
+
+#: Systems of up to this many unknowns are solved by the unrolled elimination; larger ones by
+#: LAPACK (the crossover of ``benchmarks/crossover.py`` on the development machine).
+UNROLLED_MAX = 6
 
 
 def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
-    """Solve ``m x = b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)``."""
+    """Solve ``m x = b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)`` by the
+    unrolled elimination (differentiated through its operations; :func:`solve` is the
+    implicitly differentiated solve to call)."""
     n = m.shape[-1]
     rows = [m[i] for i in range(n)]
     rhs = [b[i] for i in range(n)]
@@ -32,7 +49,26 @@ def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
         for k in range(i + 1, n):
             s = s - rows[i][k] * x[k]
         x[i] = s / rows[i][i]
-    return jax.numpy.stack(x)
+    return jnp.stack(x)
+
+
+def solve(m: jax.Array, b: jax.Array, *, symmetric: bool = False) -> jax.Array:
+    """``x = m^-1 b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)``.
+
+    Up to :data:`UNROLLED_MAX` unknowns by the unrolled elimination (:func:`solve_small`),
+    beyond by LAPACK's LU (``jnp.linalg.solve``); differentiated implicitly either way, by a
+    solve with ``m^T`` (``m`` itself where ``symmetric``, which the caller guarantees).
+    """
+    if m.shape[-1] > UNROLLED_MAX:
+        return jnp.linalg.solve(m, b)
+    transposed = m if symmetric else m.T
+    return jax.lax.custom_linear_solve(
+        lambda x: m @ x,
+        b,
+        solve=lambda _, rhs: solve_small(m, rhs),
+        transpose_solve=lambda _, rhs: solve_small(transposed, rhs),
+        symmetric=symmetric,
+    )
 
 
 def smallest_pivot(m: jax.Array) -> jax.Array:
@@ -40,12 +76,21 @@ def smallest_pivot(m: jax.Array) -> jax.Array:
 
     By Sylvester's criterion all pivots (ratios of successive leading minors) are positive
     exactly when ``m`` is positive definite, so the sign of the result decides definiteness.
+    Up to :data:`UNROLLED_MAX` unknowns the elimination is unrolled; beyond, the pivots are
+    the squares of the diagonal of the Cholesky factor ``L`` of ``m = L L^T`` (the same
+    numbers: ``L_jj^2 = d_j``), and ``-inf`` where the factorisation fails (``m`` not positive
+    definite). The result is not differentiated (a sign for checks, not an objective).
     """
+    m = jax.lax.stop_gradient(m)
     n = m.shape[-1]
+    if n > UNROLLED_MAX:
+        diagonal = jnp.diagonal(jnp.linalg.cholesky(m))
+        smallest = jnp.min(diagonal) ** 2
+        return jnp.where(jnp.all(jnp.isfinite(diagonal)), smallest, -jnp.inf)
     rows = [m[i] for i in range(n)]
     pivots = []
     for j in range(n):
         pivots.append(rows[j][j])
         for i in range(j + 1, n):
             rows[i] = rows[i] - (rows[i][j] / rows[j][j]) * rows[j]
-    return jax.numpy.min(jax.numpy.stack(pivots))
+    return jnp.min(jnp.stack(pivots))

@@ -25,7 +25,7 @@ import jax.numpy as jnp
 
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
-from vswim._linalg import smallest_pivot, solve_small
+from vswim._linalg import smallest_pivot, solve
 from vswim.hydro import ModelLike
 
 if TYPE_CHECKING:
@@ -114,7 +114,7 @@ def instantaneous_general(
     rhs = jnp.concatenate([modes, v_shape[:, None]], axis=1)
     r_rhs = model.apply(matrix, rhs)
     balance = modes.T @ r_rhs  # T^T R [T | v_shape]
-    w = solve_small(balance[:, :3], -balance[:, 3:])[:, 0]
+    w = solve(balance[:, :3], -balance[:, 3:], symmetric=True)[:, 0]
     forces = -(r_rhs[:, :3] @ w + r_rhs[:, 3])
     v = modes @ w + v_shape
     _, pullback = jax.vjp(robot.body_positions, q)

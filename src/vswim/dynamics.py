@@ -13,7 +13,6 @@ forces in ``6 pi eta R_char L omega`` (docs/model.md §1).
 
 from __future__ import annotations
 
-import itertools
 import operator
 from typing import NamedTuple
 
@@ -33,6 +32,7 @@ from vswim._checks import (
 )
 from vswim.balance import Instant, instantaneous
 from vswim.hydro import Model, ModelLike
+from vswim.hydro.base import pair_separations
 from vswim.robots.base import Robot
 from vswim.stroke import FourierStroke, ShapeSamples, sample_times, synthesise
 
@@ -129,14 +129,12 @@ BOUNDARY_FIELDS: tuple[str, ...] = ("normal_force", "normal_velocity")
 
 def _clearance(robot: Robot, b: jax.Array, model: Model) -> jax.Array:
     a = robot.physical_radii()
-    gaps = [
-        jnp.sqrt(jnp.sum((b[nu] - b[mu]) ** 2)) - a[nu] - a[mu]
-        for nu, mu in itertools.combinations(range(b.shape[0]), 2)
-    ]
+    _, dist, _ = pair_separations(b)
+    n = b.shape[0]
+    upper = jnp.arange(n)[:, None] < jnp.arange(n)[None, :]
+    gap = jnp.min(jnp.where(upper, dist - a[:, None] - a[None, :], jnp.inf))
     wall = model.boundary_clearance(a)
-    if wall is not None:
-        gaps.append(wall)
-    return jnp.min(jnp.stack(gaps))
+    return gap if wall is None else jnp.minimum(gap, wall)
 
 
 def _phase_integral(rate_hat: jax.Array, shift: jax.Array) -> tuple[jax.Array, jax.Array]:

@@ -28,14 +28,13 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-import itertools
 from typing import Any, ClassVar, NamedTuple, TypeVar, cast
 
 import jax
 import jax.numpy as jnp
 
 from vswim._checks import ParameterError, ParameterTypeError
-from vswim._linalg import solve_small
+from vswim._linalg import solve
 from vswim._registry import Registry
 
 __all__ = [
@@ -46,8 +45,38 @@ __all__ = [
     "get",
     "model_class",
     "model_names",
+    "pair_separations",
     "register",
+    "symmetric_from_upper",
 ]
+
+
+def pair_separations(positions: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The separations of every ordered pair of ``N`` points, broadcast over the pair grid.
+
+    Returns ``(r, dist, same)``: ``r[nu, mu] = x_mu - x_nu``, shape ``(N, N, d)``; its length
+    ``dist``, ``(N, N)``; and ``same``, ``(N, N)``, true on the diagonal. On the diagonal
+    ``r`` is replaced by ``(1, ..., 1)``, so that no pair tensor is evaluated at zero
+    separation (its value and its gradient would be infinite or NaN even where masked out
+    afterwards); take the diagonal from elsewhere (``jnp.where(same, ...)``).
+    """
+    n = positions.shape[0]
+    same = jnp.eye(n, dtype=bool)
+    r = jnp.where(same[..., None], 1.0, positions[None, :, :] - positions[:, None, :])
+    return r, jnp.sqrt(jnp.sum(r * r, axis=-1)), same
+
+
+def symmetric_from_upper(x: jax.Array, *, transpose_blocks: bool = False) -> jax.Array:
+    """``x`` (leading axes ``(N, N)``) with each entry below the diagonal replaced by its
+    mirror above it (``x[mu, nu]`` for ``nu < mu``; transposed when ``transpose_blocks`` and the
+    entries are ``(d, d)`` blocks): a matrix of pair quantities evaluated once per pair, as
+    the formulas written for ``nu < mu`` give it, and so symmetric to the bit."""
+    n = x.shape[0]
+    upper = jnp.arange(n)[:, None] <= jnp.arange(n)[None, :]
+    mirror = jnp.swapaxes(x, 0, 1)
+    if transpose_blocks:
+        mirror = jnp.swapaxes(mirror, -1, -2)
+    return jnp.where(upper.reshape(upper.shape + (1,) * (x.ndim - 2)), x, mirror)
 
 
 class NormalConstraint(NamedTuple):
@@ -113,7 +142,7 @@ class Model(abc.ABC):
     def apply(self, matrix: jax.Array, rhs: jax.Array) -> jax.Array:
         """``R rhs`` from the model's defining ``matrix``: a product for a resistance, a solve
         for a mobility."""
-        return matrix @ rhs if self.is_resistance else solve_small(matrix, rhs)
+        return matrix @ rhs if self.is_resistance else solve(matrix, rhs, symmetric=True)
 
     def pair_block(
         self, r: jax.Array, drag_nu: jax.Array, drag_mu: jax.Array, delta: jax.Array
@@ -130,23 +159,27 @@ class Model(abc.ABC):
         """The matrix the model is defined by, shape ``(2N, 2N)``: the resistance ``R`` or the
         mobility ``M = R^-1``.
 
+        Every pair's block is evaluated at once, broadcast over the ``N x N`` grid of sphere
+        pairs (:func:`pair_separations`), so that the program does not grow with ``N``; the
+        block of the pair ``nu < mu`` is used for ``(nu, mu)`` and its transpose for
+        ``(mu, nu)``, so that the matrix is symmetric to the bit.
+
         Args:
             positions: sphere centres, shape ``(N, 2)``, units of ``L``.
             drag_radii: dimensionless drag radii ``R_nu``, shape ``(N,)``.
             delta: ``3 R_char / (2 L)``.
         """
         n = positions.shape[0]
-        self_term = self.self_coefficient(drag_radii)
-        blocks = [[jnp.zeros((2, 2))] * n for _ in range(n)]
-        for nu in range(n):
-            blocks[nu][nu] = self_term[nu] * jnp.eye(2)
-        # Pair by pair, so that no tensor is ever evaluated at r = 0 (whose gradient would be
-        # NaN even if masked out afterwards).
-        for nu, mu in itertools.combinations(range(n), 2):
-            r = positions[mu] - positions[nu]
-            block = self.pair_block(r, drag_radii[nu], drag_radii[mu], delta)
-            blocks[nu][mu], blocks[mu][nu] = block, block.T
-        return jnp.block(blocks)
+        r, dist, same = pair_separations(positions)
+        unit = r / dist[..., None]
+        alpha, beta = self.pair_coefficients(dist, drag_radii[:, None], drag_radii[None, :], delta)
+        eye = jnp.eye(2)[None, None]
+        outer = unit[..., :, None] * unit[..., None, :]
+        alpha, beta, dist = alpha[..., None, None], beta[..., None, None], dist[..., None, None]
+        blocks = symmetric_from_upper((alpha * eye + beta * outer) / dist, transpose_blocks=True)
+        self_term = self.self_coefficient(drag_radii)[:, None, None, None] * eye
+        blocks = jnp.where(same[..., None, None], self_term, blocks)
+        return blocks.transpose(0, 2, 1, 3).reshape(2 * n, 2 * n)
 
     def resistance_matrix(
         self, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array
@@ -156,7 +189,7 @@ class Model(abc.ABC):
         matrix = self.coupling_matrix(positions, drag_radii, delta)
         if self.is_resistance:
             return matrix
-        return solve_small(matrix, jnp.eye(matrix.shape[0]))
+        return solve(matrix, jnp.eye(matrix.shape[0]), symmetric=True)
 
     # ---- what a model may add to its matrix ------------------------------------------------
 

@@ -55,7 +55,6 @@ mobility is positive definite: where ``M_nn`` and the held mobility both are.
 
 from __future__ import annotations
 
-import itertools
 from typing import TYPE_CHECKING, ClassVar
 
 import jax
@@ -63,9 +62,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError, Real, as_float64, check_range, is_concrete
-from vswim._linalg import solve_small
+from vswim._linalg import solve
 from vswim._pytree import pytree_dataclass
-from vswim.hydro.base import Model, NormalConstraint, register
+from vswim.hydro.base import (
+    Model,
+    NormalConstraint,
+    pair_separations,
+    register,
+    symmetric_from_upper,
+)
 
 __all__ = ["Blake", "PlaneWall", "Wall"]
 
@@ -155,36 +160,39 @@ class PlaneWall(Model):
             normal = 1.0 - 9.0 / 8.0 * x + x**3 / 2.0 - x**5 / 8.0
         else:
             parallel, normal = 1.0 - 9.0 / 16.0 * x, 1.0 - 9.0 / 8.0 * x
-        zero2 = jnp.zeros((2, 2))
-        pp = [[zero2] * n for _ in range(n)]
-        pn = [[jnp.zeros(2)] * n for _ in range(n)]
-        nn = [[jnp.zeros(())] * n for _ in range(n)]
-        for nu in range(n):
-            pp[nu][nu] = (parallel[nu] / drag_radii[nu]) * jnp.eye(2)
-            nn[nu][nu] = normal[nu] / drag_radii[nu]
         c = 0.5 * delta
-        # pair by pair, so that no tensor is evaluated at zero separation
-        for nu, mu in itertools.combinations(range(n), 2):
-            sep = positions[nu] - positions[mu]
-            rho = jnp.sqrt(sep @ sep)
-            e = sep / rho
-            # free space: Rotne-Prager-Yamakawa (Oseen for point forces) at equal heights
-            if self.finite_size:
-                s = (a[nu] ** 2 + a[mu] ** 2) / rho**2
-                alpha, beta = (1.0 + s / 3.0) / rho, (1.0 - s) / rho
-                big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, a[nu], a[mu])
-            else:
-                alpha = beta = 1.0 / rho
-                big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, None, None)
-            block = c * ((alpha + big_a) * jnp.eye(2) + (beta + big_b - big_a) * jnp.outer(e, e))
-            pp[nu][mu] = pp[mu][nu] = block
-            # in-plane velocity of nu from a normal force on mu, and of mu from one on nu
-            pn[nu][mu], pn[mu][nu] = c * c_nu_mu * e, -c * c_mu_nu * e
-            nn[nu][mu] = nn[mu][nu] = c * (alpha + d)
-        m_pp = jnp.block(pp)
-        m_pn = jnp.concatenate([jnp.stack(row, axis=1) for row in pn], axis=0)
-        m_nn = jnp.stack([jnp.stack(row) for row in nn])
-        return m_pp, m_pn, m_nn
+        # every pair at once: sep[nu, mu] = x_nu - x_mu (the diagonal a dummy, replaced below)
+        minus_sep, rho, same = pair_separations(positions)
+        e = -minus_sep / rho[..., None]
+        a_nu, a_mu = a[:, None], a[None, :]
+        # free space: Rotne-Prager-Yamakawa (Oseen for point forces) at equal heights
+        if self.finite_size:
+            s = (a_nu**2 + a_mu**2) / rho**2
+            alpha, beta = (1.0 + s / 3.0) / rho, (1.0 - s) / rho
+            big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, a_nu, a_mu)
+        else:
+            alpha = beta = 1.0 / rho
+            big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, None, None)
+        # the formulas as written for nu < mu, mirrored: M is symmetric to the bit
+        alpha, beta, big_a, big_b, d = (
+            symmetric_from_upper(x) for x in (alpha, beta, big_a, big_b, d)
+        )
+        upper = jnp.arange(n)[:, None] < jnp.arange(n)[None, :]
+        # C of the field sphere nu and the source sphere mu: C' of the pair (mu, nu) below
+        c_field = jnp.where(upper, c_nu_mu, c_mu_nu.T)
+        eye = jnp.eye(2)[None, None]
+        outer = e[..., :, None] * e[..., None, :]
+        isotropic = (alpha + big_a)[..., None, None]
+        radial = (beta + big_b - big_a)[..., None, None]
+        pp = c * (isotropic * eye + radial * outer)
+        self_pp = (parallel / drag_radii)[:, None, None, None] * eye
+        pp = jnp.where(same[..., None, None], self_pp, pp)
+        # in-plane velocity of nu from a normal force on mu
+        pn = jnp.where(same[..., None], 0.0, c * c_field[..., None] * e)
+        nn = jnp.where(same, jnp.diag(normal / drag_radii), c * (alpha + d))
+        m_pp = pp.transpose(0, 2, 1, 3).reshape(2 * n, 2 * n)
+        m_pn = pn.transpose(0, 2, 1).reshape(2 * n, n)
+        return m_pp, m_pn, nn
 
     def held_matrix(
         self, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array
@@ -193,7 +201,7 @@ class PlaneWall(Model):
         normal blocks ``(M_pn, M_nn, M_nn^-1 M_np)`` (arguments as for
         :meth:`vswim.hydro.Model.coupling_matrix`)."""
         m_pp, m_pn, m_nn = self.blocks(positions, drag_radii, delta)
-        solved = solve_small(m_nn, m_pn.T)
+        solved = solve(m_nn, m_pn.T, symmetric=True)
         return m_pp - m_pn @ solved, NormalConstraint(m_pn, m_nn, solved)
 
     def coupling_matrix(

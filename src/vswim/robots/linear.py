@@ -10,7 +10,6 @@ the axis to motion across it, so the force balance is an ``n x n`` axial system
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -25,6 +24,7 @@ from vswim._linalg import smallest_pivot
 from vswim._pytree import pytree_dataclass
 from vswim.balance import Instant
 from vswim.hydro import Model, ModelLike
+from vswim.hydro.base import pair_separations, symmetric_from_upper
 from vswim.robots.base import Robot, register
 from vswim.stroke import FourierStroke, harmonic_stroke
 
@@ -32,10 +32,6 @@ if TYPE_CHECKING:
     from vswim.objectives import Problem
 
 __all__ = ["LinearRobot", "collinear_instantaneous"]
-
-#: Chains of up to this many spheres solve their ``n x n`` axial system by the unrolled
-#: elimination of :mod:`vswim._linalg` (fused by XLA across the samples); longer ones by LAPACK.
-UNROLLED_MAX_SPHERES = 8
 
 
 def _normalised_to_mean_one(name: str, values: jax.Array, what: str) -> jax.Array:
@@ -176,11 +172,8 @@ class LinearRobot(Robot):
 
     def body_positions(self, q: jax.Array) -> jax.Array:
         """``[(0, 0), (l1, 0), (l1 + l2, 0), ...]`` for ``q = (l1, ..., l_{n-1})``, ``(n, 2)``."""
-        zero = jnp.zeros_like(q[0])
-        x = [zero, q[0]]
-        for i in range(1, q.shape[0]):
-            x.append(x[-1] + q[i])
-        return jnp.stack([jnp.stack([xi, zero]) for xi in x])
+        x = jnp.concatenate([jnp.zeros_like(q[:1]), jnp.cumsum(q)])
+        return jnp.stack([x, jnp.zeros_like(x)], axis=1)
 
     def arm_lengths(self, q: jax.Array) -> jax.Array:
         """``(l1, ..., l_{n-1})``."""
@@ -272,12 +265,10 @@ def collinear_instantaneous(
     With the spheres on the ``x`` axis every pair has ``n = e_x``, so the model matrix does not
     couple ``x`` to ``y`` and the stroke moves the spheres along ``x`` only: ``U_y = Omega = 0``
     and only the axial block ``X`` (``X_nu,nu = s_nu``, ``X_nu,mu = (alpha + beta) / r``,
-    built pair by pair) matters. With ``K = X`` (a resistance) or ``K = X^-1`` (a mobility)
-    the axial forces are ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``. Up to
-    :data:`UNROLLED_MAX_SPHERES` spheres the mobility is solved and the definiteness taken by
-    the unrolled elimination (:mod:`vswim._linalg`); beyond, by LAPACK (``jnp.linalg.solve``,
-    and the smallest eigenvalue of the symmetric ``X``, which has the same sign as its
-    smallest pivot).
+    broadcast over the pairs) matters. With ``K = X`` (a resistance) or ``K = X^-1`` (a
+    mobility) the axial forces are ``F = -K v`` and ``U_x = -(1 . K v_shape) / (1 . K 1)``;
+    the solve and the definiteness are :mod:`vswim._linalg`'s (unrolled for small chains,
+    LAPACK for long ones).
 
     Args:
         robot: the chain.
@@ -288,23 +279,16 @@ def collinear_instantaneous(
     hydro = hydro_models.get(hydro)
     x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
     drag_radii = robot.drag_radii()
-    n = x.shape[0]
-    rows: list[list[Any]] = [
-        [hydro.self_coefficient(drag_radii[nu]) if nu == mu else None for mu in range(n)]
-        for nu in range(n)
-    ]
-    for nu, mu in itertools.combinations(range(n), 2):
-        dist = jnp.abs(x[mu] - x[nu])
-        alpha, beta = hydro.pair_coefficients(dist, drag_radii[nu], drag_radii[mu], robot.delta)
-        rows[nu][mu] = rows[mu][nu] = (alpha + beta) / dist
-    matrix = jnp.stack([jnp.stack(row) for row in rows])
+    r, _, same = pair_separations(x[:, None])
+    dist = jnp.abs(r[..., 0])
+    alpha, beta = hydro.pair_coefficients(
+        dist, drag_radii[:, None], drag_radii[None, :], robot.delta
+    )
+    pairs = symmetric_from_upper((alpha + beta) / dist)
+    matrix = jnp.where(same, jnp.diag(hydro.self_coefficient(drag_radii)), pairs)
     rhs = jnp.stack([jnp.ones_like(v_shape), v_shape], axis=1)
-    if n <= UNROLLED_MAX_SPHERES:
-        k_rhs = hydro.apply(matrix, rhs)
-        definiteness = smallest_pivot(matrix)
-    else:
-        k_rhs = matrix @ rhs if hydro.is_resistance else jnp.linalg.solve(matrix, rhs)
-        definiteness = jnp.linalg.eigvalsh(matrix)[0]
+    k_rhs = hydro.apply(matrix, rhs)
+    definiteness = smallest_pivot(matrix)
     drag = jnp.sum(k_rhs[:, 0])
     ux = -jnp.sum(k_rhs[:, 1]) / drag
     axial = -(ux * k_rhs[:, 0] + k_rhs[:, 1])
