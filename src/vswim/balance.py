@@ -48,7 +48,8 @@ class Instant(NamedTuple):
         definiteness: the smallest pivot of the elimination of the model matrix restricted to
             the motions the robot can make (:func:`vswim._linalg.smallest_pivot`; the V-robot's
             mirror-symmetric motions, the linear robot's axial ones, any motion otherwise):
-            positive exactly when the model dissipates power for every such motion.
+            positive exactly when the model dissipates power for every such motion (``-inf``
+            where a matrix beyond :data:`vswim._linalg.UNROLLED_MAX` has no Cholesky factor).
         normal_forces: for a robot held in its plane near a wall, the normal friction forces
             ``F_n`` on the spheres, shape ``(n,)`` (positive: the fluid pushes a sphere away
             from the wall); ``None`` in unbounded fluid.

@@ -399,9 +399,13 @@ def _check_feasible(robot: Robot, result: SwimResult, model: Model) -> None:
     margin = np.asarray(result.definiteness)
     if not np.min(margin) > 0:  # is_dissipative, in NumPy: no program compiled for it
         k = int(np.argmin(margin))
+        # a large matrix reports -inf where its Cholesky factorisation fails (vswim._linalg)
+        pivot = (
+            f"smallest pivot {margin[k]:.4g}" if np.isfinite(margin[k]) else "no Cholesky factor"
+        )
         raise ModelBreakdownError(
             f"the {model.name!r} model is not dissipative for this robot and stroke at tau = "
-            f"{float(result.tau[k]):.4g} (its matrix is not positive definite: smallest pivot "
-            f"{margin[k]:.4g}) at delta = {float(robot.delta):.4g} with spheres this close, so "
-            f"its drift is meaningless; {model.breakdown_hint}"
+            f"{float(result.tau[k]):.4g} (its matrix is not positive definite: {pivot}) at "
+            f"delta = {float(robot.delta):.4g} with spheres this close, so its drift is "
+            f"meaningless; {model.breakdown_hint}"
         )
