@@ -20,6 +20,7 @@ import vswim
 import vswim.optimise as optimise_module
 from _cli import run_cli
 from _results import resimulate
+from _stored import assert_matches_stored
 from vswim import objectives
 from vswim.analytic import best_phase_efficiency
 from vswim.app.cli import main
@@ -91,6 +92,12 @@ def test_config_runs_and_meets_its_expectations(run, name):
         assert f"expect      {key}:" in stdout and "FAILED" not in stdout
     if name in ("paper_phase.toml", "paper_codesign.toml", "max_efficiency.toml", "reverse.toml"):
         assert cfg.expect.items(), "the paper configs document their published targets"
+
+
+@pytest.mark.parametrize("name", [n for n, args in VARIANTS.items() if args == ["--no-figures"]])
+def test_a_config_run_as_shipped_gives_the_numbers_stored_before_the_kernel_changed(run, name):
+    # the result.json main wrote before the kernel was rebuilt for size (tests/_stored.py)
+    assert_matches_stored(name.removesuffix(".toml"), run(name)[3])
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))

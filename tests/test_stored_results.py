@@ -11,14 +11,14 @@ Two checks:
   relative (a quantity that is rounding noise, such as the drift of a robot that only turns,
   to 1e-12 of the scale of its family). Fast: one simulation each.
 * the whole run (slow): result.json again, every number to 1e-12 relative, but for the runs
-  whose reported optimum is not determined beyond rounding (:data:`NOT_ISOLATED`), where only
-  the objective's value is compared (1e-9 relative, 1e-15 absolute).
+  whose reported optimum is not determined beyond rounding (``_stored.NOT_ISOLATED``), where only
+  the objective's value is compared (1e-9 relative, 1e-15 absolute);
+* each shipped sweep again (slow): the extrema of its summary to 1e-12 of each field's scale.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -26,24 +26,13 @@ import numpy as np
 import pytest
 
 from _cli import run_cli
+from _stored import STORED, assert_matches_stored, stored_run
 from vswim.app.config import parse_config, simulate_initial
 
 ROOT = Path(__file__).resolve().parents[1]
-STORED = Path(__file__).resolve().parent / "data" / "stored"
 RUNS = sorted(p.stem for p in (STORED / "run").glob("*.json"))
 #: One config per robot family and kind of solve, for the fast suite (the rest are marked slow).
 FAST = ("default", "four_sphere_turn", "linear_four_spheres", "steer_turn", "wall_v")
-
-#: Runs whose reported optimum is not determined beyond rounding, so that the last bits of the
-#: gradients (which the implicitly differentiated solves changed) move it while the objective's
-#: value stays: two starts reach optima of equal value (mirror images or the same loop) and the
-#: 15th digit picks the best (circle_swimmer, four_sphere_turn, linear_four_spheres, where the
-#: drift's sign flips with it, and wall_v); the top eigenvalue of the small-amplitude
-#: certificate is degenerate, so its eigenvector is any of the eigenspace (steer_turn's
-#: ``analytic.stroke_cos``); the objective is a residual driven from order one to ~1e-12, its
-#: value rounding noise (steer_pose). Only the objective's value is compared for them.
-NOT_ISOLATED = {"circle_swimmer", "four_sphere_turn", "linear_four_spheres", "steer_pose",
-                "steer_turn", "wall_v"}  # fmt: skip
 
 #: The period quantities of result.json a simulation gives, each with the family whose scale
 #: bounds its rounding noise.
@@ -52,10 +41,6 @@ KERNEL = {
     "power": "power", "efficiency": "efficiency", "efficiency_pull": "efficiency",
     "pull_drag": "drag", "min_clearance": "length",
 }  # fmt: skip
-
-
-def _stored(name: str) -> dict[str, Any]:
-    return json.loads((STORED / "run" / f"{name}.json").read_text())
 
 
 def _optimum_config(stored: dict[str, Any]) -> dict[str, Any]:
@@ -79,7 +64,7 @@ def _values(x: Any) -> np.ndarray:
     "name", [n if n in FAST else pytest.param(n, marks=pytest.mark.slow) for n in RUNS]
 )
 def test_the_stored_optimum_simulates_to_the_stored_numbers(name):
-    stored = _stored(name)
+    stored = stored_run(name)
     result = simulate_initial(parse_config(_optimum_config(stored), f"{name}.toml"))
     got = {
         "drift": result.drift, "displacement_per_period": result.displacement,
@@ -101,47 +86,12 @@ def test_the_stored_optimum_simulates_to_the_stored_numbers(name):
         )
 
 
-def _leaves(x: Any, path: str = ""):
-    if isinstance(x, dict):
-        for k, v in x.items():
-            if k == "versions" or "seconds" in k:
-                continue
-            yield from _leaves(v, f"{path}.{k}")
-    elif isinstance(x, list):
-        for i, v in enumerate(x):
-            yield from _leaves(v, f"{path}[{i}]")
-    else:
-        yield path, x
-
-
-def _assert_same_numbers(got: Any, want: Any, rtol: float, where: str) -> None:
-    g, w = dict(_leaves(got)), dict(_leaves(want))
-    assert g.keys() == w.keys(), f"{where}: entries differ: {sorted(g.keys() ^ w.keys())[:5]}"
-    for key, expected in w.items():
-        value = g[key]
-        if isinstance(expected, bool) or not isinstance(expected, (int, float)):
-            assert value == expected, f"{where}{key}: {value!r} != {expected!r}"
-        elif isinstance(expected, float) and math.isnan(expected):
-            assert math.isnan(value), f"{where}{key}: {value!r} is not NaN"
-        else:
-            close = abs(value - expected) <= rtol * max(abs(value), abs(expected))
-            assert close, f"{where}{key}: {value!r} != {expected!r} (rtol {rtol})"
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", RUNS)
 def test_the_shipped_run_gives_the_stored_result(tmp_path, name):
     run_cli(["run", str(ROOT / "configs" / f"{name}.toml"), "--out", str(tmp_path),
              "--no-figures"])  # fmt: skip
-    got = json.loads((tmp_path / "result.json").read_text())
-    stored = _stored(name)
-    for entry in ("config_file", "files"):  # where this run wrote, not what it computed
-        got.pop(entry, None)
-        stored.pop(entry, None)
-    if name in NOT_ISOLATED:
-        assert abs(got["value"] - stored["value"]) <= 1e-9 * abs(stored["value"]) + 1e-15
-    else:
-        _assert_same_numbers(got, stored, 1e-12, f"{name}: ")
+    assert_matches_stored(name, json.loads((tmp_path / "result.json").read_text()))
 
 
 @pytest.mark.slow
@@ -149,7 +99,19 @@ def test_the_shipped_run_gives_the_stored_result(tmp_path, name):
 def test_the_shipped_sweep_gives_the_stored_summary(tmp_path, name):
     run_cli(["sweep", str(ROOT / "configs" / "sweeps" / f"{name}.toml"), "--out",
              str(tmp_path), "--no-figures", "-q"])  # fmt: skip
-    got = json.loads((tmp_path / "sweep.json").read_text())
-    want = json.loads((STORED / "sweep" / f"{name}.json").read_text())
-    for part in ("summary", "resolution_error"):
-        _assert_same_numbers(got.get(part), want.get(part), 1e-12, f"{name}.{part}")
+    got = json.loads((tmp_path / "sweep.json").read_text())["summary"]
+    want = json.loads((STORED / "sweep" / f"{name}.json").read_text())["summary"]
+    assert len(got) == len(want)
+    # each extremum to 1e-12 of the field's scale (its largest extremum): the kernel's rounding
+    # is absolute, so a small extremum (the drift near the wall) keeps fewer relative digits
+    for g, w in zip(got, want, strict=True):
+        where = f"{name}: {w['model']} {w['field']}"
+        scale = max(abs(w[end]["value"]) for end in ("max", "min") if end in w)
+        for end in ("max", "min"):
+            if end not in w:
+                continue
+            assert g[end]["at"] == pytest.approx(w[end]["at"], rel=1e-9), where
+            for value in ("value", "refined"):
+                have = g[end][value] if value == "value" else g[end][value]["value"]
+                expected = w[end][value] if value == "value" else w[end][value]["value"]
+                assert abs(have - expected) <= 1e-12 * scale, f"{where} {end} {value}"

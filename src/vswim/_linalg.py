@@ -31,18 +31,29 @@ __all__ = ["UNROLLED_MAX", "smallest_pivot", "solve", "solve_small"]
 UNROLLED_MAX = 6
 
 
-def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
-    """Solve ``m x = b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)`` by the
-    unrolled elimination (differentiated through its operations; :func:`solve` is the
-    implicitly differentiated solve to call)."""
+def _eliminate(m: jax.Array) -> tuple[list[jax.Array], dict[tuple[int, int], jax.Array]]:
+    """The unrolled elimination of ``m`` (``(n, n)``) without pivoting: the rows of ``U`` (the
+    entries on and above the diagonal are used) and the multipliers ``L_ij``, ``i > j``, of
+    ``m = L U`` with ``L`` unit lower triangular."""
     n = m.shape[-1]
     rows = [m[i] for i in range(n)]
-    rhs = [b[i] for i in range(n)]
+    factors = {}
     for j in range(n):  # eliminate column j below the diagonal
         for i in range(j + 1, n):
-            factor = rows[i][j] / rows[j][j]
-            rows[i] = rows[i] - factor * rows[j]
-            rhs[i] = rhs[i] - factor * rhs[j]
+            factors[i, j] = rows[i][j] / rows[j][j]
+            rows[i] = rows[i] - factors[i, j] * rows[j]
+    return rows, factors
+
+
+def _substitute(
+    rows: list[jax.Array], factors: dict[tuple[int, int], jax.Array], b: jax.Array
+) -> jax.Array:
+    """``x = U^-1 L^-1 b`` from :func:`_eliminate`'s factors (``b`` of shape ``(n, k)``)."""
+    n = len(rows)
+    rhs = [b[i] for i in range(n)]
+    for j in range(n):
+        for i in range(j + 1, n):
+            rhs[i] = rhs[i] - factors[i, j] * rhs[j]
     x: list[jax.Array] = [rhs[0]] * n
     for i in reversed(range(n)):
         s = rhs[i]
@@ -52,21 +63,50 @@ def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
     return jnp.stack(x)
 
 
+def _substitute_transposed(
+    rows: list[jax.Array], factors: dict[tuple[int, int], jax.Array], b: jax.Array
+) -> jax.Array:
+    """``x = L^-T U^-T b``, the solve with ``m^T = U^T L^T``, from the same factors."""
+    n = len(rows)
+    y: list[jax.Array] = [b[0]] * n
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s = s - rows[k][i] * y[k]
+        y[i] = s / rows[i][i]
+    x: list[jax.Array] = [y[0]] * n
+    for i in reversed(range(n)):
+        s = y[i]
+        for k in range(i + 1, n):
+            s = s - factors[k, i] * x[k]
+        x[i] = s
+    return jnp.stack(x)
+
+
+def solve_small(m: jax.Array, b: jax.Array) -> jax.Array:
+    """Solve ``m x = b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)`` by the
+    unrolled elimination (differentiated through its operations; :func:`solve` is the
+    implicitly differentiated solve to call)."""
+    return _substitute(*_eliminate(m), b)
+
+
 def solve(m: jax.Array, b: jax.Array, *, symmetric: bool = False) -> jax.Array:
     """``x = m^-1 b`` for ``m`` of shape ``(n, n)`` and ``b`` of shape ``(n, k)``.
 
-    Up to :data:`UNROLLED_MAX` unknowns by the unrolled elimination (:func:`solve_small`),
-    beyond by LAPACK's LU (``jnp.linalg.solve``); differentiated implicitly either way, by a
-    solve with ``m^T`` (``m`` itself where ``symmetric``, which the caller guarantees).
+    Up to :data:`UNROLLED_MAX` unknowns by the unrolled elimination, beyond by LAPACK's LU
+    (``jnp.linalg.solve``). Either way ``m`` is factored once and differentiated implicitly:
+    a derivative is one more substitution with the same factors (with those of ``m^T``; of
+    ``m`` itself where ``symmetric``, which the caller guarantees), not the derivative of the
+    elimination's operations.
     """
     if m.shape[-1] > UNROLLED_MAX:
         return jnp.linalg.solve(m, b)
-    transposed = m if symmetric else m.T
+    rows, factors = _eliminate(jax.lax.stop_gradient(m))
     return jax.lax.custom_linear_solve(
         lambda x: m @ x,
         b,
-        solve=lambda _, rhs: solve_small(m, rhs),
-        transpose_solve=lambda _, rhs: solve_small(transposed, rhs),
+        solve=lambda _, rhs: _substitute(rows, factors, rhs),
+        transpose_solve=lambda _, rhs: _substitute_transposed(rows, factors, rhs),
         symmetric=symmetric,
     )
 
@@ -87,10 +127,5 @@ def smallest_pivot(m: jax.Array) -> jax.Array:
         diagonal = jnp.diagonal(jnp.linalg.cholesky(m))
         smallest = jnp.min(diagonal) ** 2
         return jnp.where(jnp.all(jnp.isfinite(diagonal)), smallest, -jnp.inf)
-    rows = [m[i] for i in range(n)]
-    pivots = []
-    for j in range(n):
-        pivots.append(rows[j][j])
-        for i in range(j + 1, n):
-            rows[i] = rows[i] - (rows[i][j] / rows[j][j]) * rows[j]
-    return jnp.min(jnp.stack(pivots))
+    rows, _ = _eliminate(m)
+    return jnp.min(jnp.stack([rows[j][j] for j in range(n)]))
