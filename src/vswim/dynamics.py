@@ -32,7 +32,7 @@ from vswim._checks import (
 )
 from vswim.balance import Instant, instantaneous
 from vswim.hydro import Model, ModelLike
-from vswim.hydro.base import pair_separations
+from vswim.hydro.base import pair_separations, sphere_pairs
 from vswim.robots.base import Robot
 from vswim.stroke import FourierStroke, ShapeSamples, sample_times, synthesise
 
@@ -129,10 +129,8 @@ BOUNDARY_FIELDS: tuple[str, ...] = ("normal_force", "normal_velocity")
 
 def _clearance(robot: Robot, b: jax.Array, model: Model) -> jax.Array:
     a = robot.physical_radii()
-    _, dist, _ = pair_separations(b)
-    n = b.shape[0]
-    upper = jnp.arange(n)[:, None] < jnp.arange(n)[None, :]
-    gap = jnp.min(jnp.where(upper, dist - a[:, None] - a[None, :], jnp.inf))
+    nu, mu = sphere_pairs(b.shape[0])
+    gap = jnp.min(pair_separations(b)[1] - a[nu] - a[mu])
     wall = model.boundary_clearance(a)
     return gap if wall is None else jnp.minimum(gap, wall)
 

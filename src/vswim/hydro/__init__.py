@@ -22,12 +22,14 @@ from vswim.hydro.base import Mobility as Mobility
 from vswim.hydro.base import Model as Model
 from vswim.hydro.base import ModelLike as ModelLike
 from vswim.hydro.base import NormalConstraint as NormalConstraint
+from vswim.hydro.base import block_matrix as block_matrix
 from vswim.hydro.base import get as get
 from vswim.hydro.base import model_class as model_class
 from vswim.hydro.base import model_names as model_names
+from vswim.hydro.base import pair_matrix as pair_matrix
 from vswim.hydro.base import pair_separations as pair_separations
 from vswim.hydro.base import register as register
-from vswim.hydro.base import symmetric_from_upper as symmetric_from_upper
+from vswim.hydro.base import sphere_pairs as sphere_pairs
 from vswim.hydro.oseen import Oseen as Oseen
 from vswim.hydro.paper import Paper as Paper
 from vswim.hydro.rpy import RPY as RPY

@@ -32,6 +32,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar, cast
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from vswim._checks import ParameterError, ParameterTypeError
 from vswim._linalg import solve
@@ -42,41 +43,51 @@ __all__ = [
     "Model",
     "ModelLike",
     "NormalConstraint",
+    "block_matrix",
     "get",
     "model_class",
     "model_names",
+    "pair_matrix",
     "pair_separations",
     "register",
-    "symmetric_from_upper",
+    "sphere_pairs",
 ]
 
 
-def pair_separations(positions: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """The separations of every ordered pair of ``N`` points, broadcast over the pair grid.
-
-    Returns ``(r, dist, same)``: ``r[nu, mu] = x_mu - x_nu``, shape ``(N, N, d)``; its length
-    ``dist``, ``(N, N)``; and ``same``, ``(N, N)``, true on the diagonal. On the diagonal
-    ``r`` is replaced by ``(1, ..., 1)``, so that no pair tensor is evaluated at zero
-    separation (its value and its gradient would be infinite or NaN even where masked out
-    afterwards); take the diagonal from elsewhere (``jnp.where(same, ...)``).
-    """
-    n = positions.shape[0]
-    same = jnp.eye(n, dtype=bool)
-    r = jnp.where(same[..., None], 1.0, positions[None, :, :] - positions[:, None, :])
-    return r, jnp.sqrt(jnp.sum(r * r, axis=-1)), same
+def sphere_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs ``(nu, mu)``, ``nu < mu``, of ``n`` spheres, as two static index vectors of
+    length ``P = n (n - 1) / 2`` (row-major: ``(0, 1), (0, 2), ..., (n - 2, n - 1)``)."""
+    nu, mu = np.triu_indices(n, 1)
+    return nu, mu
 
 
-def symmetric_from_upper(x: jax.Array, *, transpose_blocks: bool = False) -> jax.Array:
-    """``x`` (leading axes ``(N, N)``) with each entry below the diagonal replaced by its
-    mirror above it (``x[mu, nu]`` for ``nu < mu``; transposed when ``transpose_blocks`` and the
-    entries are ``(d, d)`` blocks): a matrix of pair quantities evaluated once per pair, as
-    the formulas written for ``nu < mu`` give it, and so symmetric to the bit."""
-    n = x.shape[0]
-    upper = jnp.arange(n)[:, None] <= jnp.arange(n)[None, :]
-    mirror = jnp.swapaxes(x, 0, 1)
-    if transpose_blocks:
-        mirror = jnp.swapaxes(mirror, -1, -2)
-    return jnp.where(upper.reshape(upper.shape + (1,) * (x.ndim - 2)), x, mirror)
+def pair_separations(positions: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``r_p = x_mu - x_nu`` for every pair ``p = (nu, mu)`` of :func:`sphere_pairs`, shape
+    ``(P, d)``, and its length, ``(P,)``: all pairs at once, so that the program does not grow
+    with the number of spheres, and no pair at zero separation (whose tensor and gradient
+    would be infinite or NaN)."""
+    nu, mu = sphere_pairs(positions.shape[0])
+    r = positions[mu] - positions[nu]
+    return r, jnp.sqrt(jnp.sum(r * r, axis=-1))
+
+
+def pair_matrix(diagonal: jax.Array, upper: jax.Array, lower: jax.Array) -> jax.Array:
+    """The ``(n, n, ...)`` array with ``diagonal[nu]`` at ``(nu, nu)``, ``upper[p]`` at
+    ``(nu, mu)`` and ``lower[p]`` at ``(mu, nu)`` for the pairs ``p = (nu, mu)`` of
+    :func:`sphere_pairs` (entries of any trailing shape): one gather with static indices."""
+    n = diagonal.shape[0]
+    nu, mu = sphere_pairs(n)
+    index = np.empty((n, n), dtype=int)
+    index[np.arange(n), np.arange(n)] = np.arange(n)
+    index[nu, mu] = n + np.arange(nu.size)
+    index[mu, nu] = n + nu.size + np.arange(nu.size)
+    return jnp.concatenate([diagonal, upper, lower])[index]
+
+
+def block_matrix(blocks: jax.Array) -> jax.Array:
+    """``(n, n, d, d)`` blocks as the ``(n d, n d)`` matrix, sphere-major."""
+    n, _, d, _ = blocks.shape
+    return blocks.transpose(0, 2, 1, 3).reshape(n * d, n * d)
 
 
 class NormalConstraint(NamedTuple):
@@ -159,27 +170,25 @@ class Model(abc.ABC):
         """The matrix the model is defined by, shape ``(2N, 2N)``: the resistance ``R`` or the
         mobility ``M = R^-1``.
 
-        Every pair's block is evaluated at once, broadcast over the ``N x N`` grid of sphere
-        pairs (:func:`pair_separations`), so that the program does not grow with ``N``; the
-        block of the pair ``nu < mu`` is used for ``(nu, mu)`` and its transpose for
-        ``(mu, nu)``, so that the matrix is symmetric to the bit.
+        The blocks of all pairs ``nu < mu`` are evaluated at once (:func:`pair_separations`), so
+        that the program does not grow with ``N``, and placed by one gather
+        (:func:`pair_matrix`): the block of ``(nu, mu)`` there, its transpose at ``(mu, nu)``,
+        so that the matrix is symmetric to the bit.
 
         Args:
             positions: sphere centres, shape ``(N, 2)``, units of ``L``.
             drag_radii: dimensionless drag radii ``R_nu``, shape ``(N,)``.
             delta: ``3 R_char / (2 L)``.
         """
-        n = positions.shape[0]
-        r, dist, same = pair_separations(positions)
-        unit = r / dist[..., None]
-        alpha, beta = self.pair_coefficients(dist, drag_radii[:, None], drag_radii[None, :], delta)
-        eye = jnp.eye(2)[None, None]
-        outer = unit[..., :, None] * unit[..., None, :]
-        alpha, beta, dist = alpha[..., None, None], beta[..., None, None], dist[..., None, None]
-        blocks = symmetric_from_upper((alpha * eye + beta * outer) / dist, transpose_blocks=True)
-        self_term = self.self_coefficient(drag_radii)[:, None, None, None] * eye
-        blocks = jnp.where(same[..., None, None], self_term, blocks)
-        return blocks.transpose(0, 2, 1, 3).reshape(2 * n, 2 * n)
+        nu, mu = sphere_pairs(positions.shape[0])
+        r, dist = pair_separations(positions)
+        unit = r / dist[:, None]
+        alpha, beta = self.pair_coefficients(dist, drag_radii[nu], drag_radii[mu], delta)
+        eye = jnp.eye(2)[None]
+        outer = unit[:, :, None] * unit[:, None, :]
+        blocks = (alpha[:, None, None] * eye + beta[:, None, None] * outer) / dist[:, None, None]
+        self_blocks = self.self_coefficient(drag_radii)[:, None, None] * eye
+        return block_matrix(pair_matrix(self_blocks, blocks, jnp.swapaxes(blocks, 1, 2)))
 
     def resistance_matrix(
         self, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array

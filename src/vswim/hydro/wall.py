@@ -67,9 +67,11 @@ from vswim._pytree import pytree_dataclass
 from vswim.hydro.base import (
     Model,
     NormalConstraint,
+    block_matrix,
+    pair_matrix,
     pair_separations,
     register,
-    symmetric_from_upper,
+    sphere_pairs,
 )
 
 __all__ = ["Blake", "PlaneWall", "Wall"]
@@ -161,38 +163,30 @@ class PlaneWall(Model):
         else:
             parallel, normal = 1.0 - 9.0 / 16.0 * x, 1.0 - 9.0 / 8.0 * x
         c = 0.5 * delta
-        # every pair at once: sep[nu, mu] = x_nu - x_mu (the diagonal a dummy, replaced below)
-        minus_sep, rho, same = pair_separations(positions)
-        e = -minus_sep / rho[..., None]
-        a_nu, a_mu = a[:, None], a[None, :]
+        # every pair nu < mu at once, sep = x_nu - x_mu
+        nu, mu = sphere_pairs(n)
+        minus_sep, rho = pair_separations(positions)
+        e = -minus_sep / rho[:, None]
         # free space: Rotne-Prager-Yamakawa (Oseen for point forces) at equal heights
         if self.finite_size:
-            s = (a_nu**2 + a_mu**2) / rho**2
+            s = (a[nu] ** 2 + a[mu] ** 2) / rho**2
             alpha, beta = (1.0 + s / 3.0) / rho, (1.0 - s) / rho
-            big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, a_nu, a_mu)
+            big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, a[nu], a[mu])
         else:
             alpha = beta = 1.0 / rho
             big_a, big_b, c_nu_mu, c_mu_nu, d = _image(rho, h, None, None)
-        # the formulas as written for nu < mu, mirrored: M is symmetric to the bit
-        alpha, beta, big_a, big_b, d = (
-            symmetric_from_upper(x) for x in (alpha, beta, big_a, big_b, d)
-        )
-        upper = jnp.arange(n)[:, None] < jnp.arange(n)[None, :]
-        # C of the field sphere nu and the source sphere mu: C' of the pair (mu, nu) below
-        c_field = jnp.where(upper, c_nu_mu, c_mu_nu.T)
-        eye = jnp.eye(2)[None, None]
-        outer = e[..., :, None] * e[..., None, :]
-        isotropic = (alpha + big_a)[..., None, None]
-        radial = (beta + big_b - big_a)[..., None, None]
-        pp = c * (isotropic * eye + radial * outer)
-        self_pp = (parallel / drag_radii)[:, None, None, None] * eye
-        pp = jnp.where(same[..., None, None], self_pp, pp)
-        # in-plane velocity of nu from a normal force on mu
-        pn = jnp.where(same[..., None], 0.0, c * c_field[..., None] * e)
-        nn = jnp.where(same, jnp.diag(normal / drag_radii), c * (alpha + d))
-        m_pp = pp.transpose(0, 2, 1, 3).reshape(2 * n, 2 * n)
+        eye = jnp.eye(2)[None]
+        outer = e[:, :, None] * e[:, None, :]
+        isotropic = (alpha + big_a)[:, None, None]
+        radial = (beta + big_b - big_a)[:, None, None]
+        block = c * (isotropic * eye + radial * outer)
+        m_pp = block_matrix(pair_matrix((parallel / drag_radii)[:, None, None] * eye, block, block))
+        # in-plane velocity of nu from a normal force on mu, and of mu from one on nu
+        pn = pair_matrix(jnp.zeros((n, 2)), c * c_nu_mu[:, None] * e, -c * c_mu_nu[:, None] * e)
         m_pn = pn.transpose(0, 2, 1).reshape(2 * n, n)
-        return m_pp, m_pn, nn
+        coupling = c * (alpha + d)
+        m_nn = pair_matrix(normal / drag_radii, coupling, coupling)
+        return m_pp, m_pn, m_nn
 
     def held_matrix(
         self, positions: jax.Array, drag_radii: jax.Array, delta: jax.Array

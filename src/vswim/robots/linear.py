@@ -24,7 +24,7 @@ from vswim._linalg import smallest_pivot
 from vswim._pytree import pytree_dataclass
 from vswim.balance import Instant
 from vswim.hydro import Model, ModelLike
-from vswim.hydro.base import pair_separations, symmetric_from_upper
+from vswim.hydro.base import pair_matrix, sphere_pairs
 from vswim.robots.base import Robot, register
 from vswim.stroke import FourierStroke, harmonic_stroke
 
@@ -279,13 +279,11 @@ def collinear_instantaneous(
     hydro = hydro_models.get(hydro)
     x, v_shape = jax.jvp(lambda q: robot.body_positions(q)[:, 0], (q,), (q_rate,))
     drag_radii = robot.drag_radii()
-    r, _, same = pair_separations(x[:, None])
-    dist = jnp.abs(r[..., 0])
-    alpha, beta = hydro.pair_coefficients(
-        dist, drag_radii[:, None], drag_radii[None, :], robot.delta
-    )
-    pairs = symmetric_from_upper((alpha + beta) / dist)
-    matrix = jnp.where(same, jnp.diag(hydro.self_coefficient(drag_radii)), pairs)
+    nu, mu = sphere_pairs(x.shape[0])
+    dist = jnp.abs(x[mu] - x[nu])
+    alpha, beta = hydro.pair_coefficients(dist, drag_radii[nu], drag_radii[mu], robot.delta)
+    pairs = (alpha + beta) / dist
+    matrix = pair_matrix(hydro.self_coefficient(drag_radii), pairs, pairs)
     rhs = jnp.stack([jnp.ones_like(v_shape), v_shape], axis=1)
     k_rhs = hydro.apply(matrix, rhs)
     definiteness = smallest_pivot(matrix)
