@@ -162,6 +162,7 @@ def plot(results: dict[str, Any], spheres: list[int], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    series = 0
     for hydro, trees in results.items():
         for tree, cases in trees.items():
             xs = [n for n in spheres if _total(cases.get(n, {}))]
@@ -169,9 +170,10 @@ def plot(results: dict[str, Any], spheres: list[int], path: Path) -> None:
             style = "-o" if tree == "after" else "--s"
             ax.plot(xs, ys, style, label=f"{hydro}, {tree}")
             timeouts = [n for n in spheres if "timeout" in cases.get(n, {})]
-            if timeouts:
-                limit = cases[timeouts[0]]["timeout"]
+            if timeouts:  # each series' markers a little apart, so that none hides another
+                limit = cases[timeouts[0]]["timeout"] * 1.12**series
                 ax.plot(timeouts, [limit] * len(timeouts), "x", color=ax.lines[-1].get_color())
+                series += 1
     ax.set_xlabel("spheres in the chain $n$")
     ax.set_ylabel("trace + compile, forward + gradient (s)")
     ax.set_yscale("log")

@@ -102,8 +102,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batch", type=int, nargs="+", default=[64, 4096])
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args(argv)
-    print("| task | n | B | unrolled: compile / gradient compile (s) | LAPACK: compile / "
-          "gradient compile (s) | unrolled run (us) | LAPACK run (us) | LAPACK / unrolled |")
+    print(
+        "| task | n | B | unrolled: compile / gradient compile (s) | LAPACK: compile / "
+        "gradient compile (s) | unrolled run (us) | LAPACK run (us) | LAPACK / unrolled |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in args.sizes:
         for batch in args.batch:
