@@ -48,23 +48,33 @@ for line in sys.stdin:
 """
 
 
-def _worker(src: str | None, hydro: str, batch: int, modes: int, samples: int):
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "XLA_"))}
-    if src is not None:
-        env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
-    argv = [sys.executable, "-c", CHILD, str(ROOT / "benchmarks"), hydro, str(batch),
-            str(modes), str(samples)]  # fmt: skip
-    proc = subprocess.Popen(argv, env=env, cwd=ROOT, stdin=subprocess.PIPE,
+def spawn(child: str, args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen, str]:
+    """Start ``python -c child BENCHMARKS *args`` in the checkout, with this process's
+    environment less its ``JAX_*`` and ``XLA_*`` variables and updated by ``env``; return the
+    process and the first line it prints (once it is ready to be timed)."""
+    environ = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "XLA_"))}
+    environ |= env
+    argv = [sys.executable, "-c", child, str(ROOT / "benchmarks"), *args]
+    proc = subprocess.Popen(argv, env=environ, cwd=ROOT, stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)  # fmt: skip
-    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-    return proc
+    assert proc.stdout is not None
+    return proc, proc.stdout.readline()
 
 
-def _time(proc: subprocess.Popen) -> float:
+def time_call(proc: subprocess.Popen) -> float:
+    """Seconds of one timed call in a child :func:`spawn` started (it reads a line, runs the
+    call and prints the seconds)."""
     assert proc.stdin is not None and proc.stdout is not None
     proc.stdin.write("go\n")
     proc.stdin.flush()
     return float(json.loads(proc.stdout.readline()))
+
+
+def _worker(src: str | None, hydro: str, batch: int, modes: int, samples: int):
+    env = {} if src is None else {"PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    proc, first = spawn(CHILD, [hydro, str(batch), str(modes), str(samples)], env)
+    assert first.strip() == "ready"
+    return proc
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -83,8 +93,8 @@ def main(argv: list[str] | None = None) -> None:
         after = _worker(None, hydro, args.batch, args.modes, args.samples)
         times: dict[str, list[float]] = {"before": [], "after": []}
         for _ in range(args.repeats):
-            times["before"].append(_time(before))
-            times["after"].append(_time(after))
+            times["before"].append(time_call(before))
+            times["after"].append(time_call(after))
         for proc in (before, after):
             proc.terminate()
         ratios = [b / a for b, a in zip(times["before"], times["after"], strict=True)]

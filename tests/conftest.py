@@ -1,10 +1,15 @@
-"""Test configuration: float64 everywhere, broadcasting mistakes fail loudly, and compiled
-programs are cached on disk between runs (``VSWIM_JAX_CACHE``; empty disables)."""
+"""Test configuration: float64 everywhere, broadcasting mistakes fail loudly, XLA's classic
+loop emitters for every program (as the ``vswim`` command chooses: :mod:`vswim._compile`), and
+compiled programs cached on disk between runs (``VSWIM_JAX_CACHE``; empty disables)."""
 
 import os
 
-import jax
-import pytest
+from vswim._compile import prefer_classic_emitters
+
+prefer_classic_emitters(os.environ)  # before JAX starts its backend; inherited by subprocesses
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")

@@ -95,7 +95,7 @@ def test_config_runs_and_meets_its_expectations(run, name):
 
 
 @pytest.mark.parametrize("name", [n for n, args in VARIANTS.items() if args == ["--no-figures"]])
-def test_a_config_run_as_shipped_gives_the_numbers_stored_before_the_kernel_changed(run, name):
+def test_a_config_run_as_shipped_gives_the_value_stored_before_the_kernel_changed(run, name):
     # the result.json main wrote before the kernel was rebuilt for size (tests/_stored.py)
     assert_matches_stored(name.removesuffix(".toml"), run(name)[3])
 

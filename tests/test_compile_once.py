@@ -91,3 +91,18 @@ def test_a_sweep_of_any_length_compiles_the_same_programs(tmp_path, points):
             sweep.run_sweep(_sweep(n), tmp_path / str(n), figures=False)
         counts.append(sorted(names))
     assert counts[0] and counts[0] == counts[1]
+
+
+def test_the_force_balance_called_with_concrete_arguments_is_one_program():
+    # applied operation by operation, the wall's general solve compiled about 180 programs
+    robot = vswim.VRobot(1.4, 0.7, 0.02)
+    q, rate = robot.reference_shape(), jax.numpy.asarray([0.1, -0.2])
+    model = vswim.hydro.get("wall").replace(height=0.3)
+    jax.clear_caches()
+    with _counting() as names:
+        concrete = vswim.instantaneous(robot, q, rate, model)
+    assert names.count("jit(_solve)") == 1 and len(names) <= 3, names
+    # the same numbers as the solve traced inline in a caller's program
+    traced = jax.jit(lambda x: vswim.instantaneous(robot, x, rate, model))(q)
+    np.testing.assert_allclose(concrete.body_velocity, traced.body_velocity, rtol=1e-13)
+    np.testing.assert_allclose(concrete.forces, traced.forces, rtol=1e-13, atol=1e-16)

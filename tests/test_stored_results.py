@@ -10,9 +10,9 @@ Two checks:
   stored drift, power, efficiencies, pull drag, motion per period and clearance to 1e-12
   relative (a quantity that is rounding noise, such as the drift of a robot that only turns,
   to 1e-12 of the scale of its family). Fast: one simulation each.
-* the whole run (slow): result.json again, every number to 1e-12 relative, but for the runs
-  whose reported optimum is not determined beyond rounding (``_stored.NOT_ISOLATED``), where only
-  the objective's value is compared (1e-9 relative, 1e-15 absolute);
+* the whole run (slow): result.json again, its objective's value to ``_stored.VALUE_RTOL``
+  relative: an optimiser stops at its tolerance, so the optimum it reports moves with the last
+  bits of the gradient (there, the kernel is what is held to 1e-12);
 * each shipped sweep again (slow): the extrema of its summary to 1e-12 of each field's scale.
 """
 

@@ -37,6 +37,8 @@ from typing import Any, NamedTuple
 import jax
 import numpy as np
 
+from vswim._compile import jit
+
 __all__ = ["call", "disable", "enable", "enabled", "lower"]
 
 _DIRECTORY: Path | None = None
@@ -168,7 +170,7 @@ def _entry(fn: Callable[..., Any], name: str, args: tuple[Any, ...], static: dic
             # (no derivative is kept with it: nothing differentiates a program read back)
             program = exported.serialize(vjp_order=0)
             _write(path, pickle.dumps((signature, program, out_tree)))
-    entry = _Entry(jax.jit(exported.call), out_tree, signature)
+    entry = _Entry(jit(exported.call), out_tree, signature)
     with _LOCK:
         _ENTRIES[key] = entry
     return entry, leaves

@@ -20,6 +20,7 @@ from jax.typing import ArrayLike
 
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
+from vswim._compile import jit
 from vswim.hydro import ModelLike
 from vswim.small_amplitude import (
     best_at_power,
@@ -263,7 +264,7 @@ def best_split_efficiency(
     return _best_split(Phi, rho, delta, eps, amplitude, hydro_models.get(hydro))
 
 
-@jax.jit
+@jit
 def _best_split(Phi, rho, delta, eps, amplitude, hydro):
     def efficiency(x):
         stroke = _split_stroke(x[0], x[1], amplitude)

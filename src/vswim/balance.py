@@ -25,6 +25,7 @@ import jax.numpy as jnp
 
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
+from vswim._compile import at_the_edge
 from vswim._linalg import smallest_pivot, solve
 from vswim.hydro import ModelLike
 
@@ -86,11 +87,18 @@ def instantaneous(robot: Robot, q: jax.Array, q_rate: jax.Array, hydro: ModelLik
     V-robot's mirror-symmetric closed form, the linear robot's axial system) takes it under a
     model built pair by pair (:attr:`vswim.hydro.Model.pairwise`); any other robot, or any
     other model (a wall), the general solve :func:`instantaneous_general`. Both give the same
-    numbers.
+    numbers. Called with concrete arguments, one compiled program; inside a transformation
+    (:func:`jax.vmap` in :func:`vswim.simulate`, a user's :func:`jax.grad`), traced inline.
     """
-    model = hydro_models.get(hydro)
+    return _instantaneous(robot, q, q_rate, hydro_models.get(hydro))
+
+
+def _solve(robot: Robot, q: jax.Array, q_rate: jax.Array, model: hydro_models.Model) -> Instant:
     fast = robot.instantaneous(q, q_rate, model) if model.pairwise else None
-    return fast if fast is not None else instantaneous_general(robot, q, q_rate, model)
+    return fast if fast is not None else _solve_general(robot, q, q_rate, model)
+
+
+_instantaneous = at_the_edge(_solve)
 
 
 def instantaneous_general(
@@ -104,9 +112,15 @@ def instantaneous_general(
     (:meth:`vswim.hydro.Model.held_matrix`); the normal friction forces are then
     ``F_n = -M_nn^-1 M_np F_p``, the normal velocities of the spheres released with the same
     in-plane forces ``-M_np F_p``, and the definiteness is that of the 3D mobility (the pivots
-    of ``M_nn``, then those of the held mobility).
+    of ``M_nn``, then those of the held mobility). Compiled or traced inline as
+    :func:`instantaneous` is.
     """
-    model = hydro_models.get(hydro)
+    return _instantaneous_general(robot, q, q_rate, hydro_models.get(hydro))
+
+
+def _solve_general(
+    robot: Robot, q: jax.Array, q_rate: jax.Array, model: hydro_models.Model
+) -> Instant:
     b, v_shape = jax.jvp(robot.body_positions, (q,), (q_rate,))
     matrix, held = model.held_matrix(b, robot.drag_radii(), robot.delta)
     modes = rigid_modes(b)
@@ -136,3 +150,6 @@ def instantaneous_general(
         normal_forces=normal_forces,
         normal_velocities=normal_velocities,
     )
+
+
+_instantaneous_general = at_the_edge(_solve_general)

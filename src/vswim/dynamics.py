@@ -30,6 +30,7 @@ from vswim._checks import (
     is_concrete,
     require_x64,
 )
+from vswim._compile import jit
 from vswim.balance import Instant, instantaneous
 from vswim.hydro import Model, ModelLike
 from vswim.hydro.base import pair_separations, sphere_pairs
@@ -262,7 +263,7 @@ def _period(robot: Robot, hydro: Model, shape: ShapeSamples, inst: Instant) -> S
     )
 
 
-_simulate_jit = jax.jit(_simulate, static_argnames="samples")
+_simulate_jit = jit(_simulate, static_argnames="samples")
 
 
 def simulate(

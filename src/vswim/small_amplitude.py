@@ -53,6 +53,7 @@ import numpy as np
 
 from vswim import hydro as hydro_models
 from vswim._checks import ParameterError, needs_x64
+from vswim._compile import jit
 from vswim.balance import instantaneous
 from vswim.hydro import ModelLike
 from vswim.stroke import FourierStroke
@@ -101,7 +102,7 @@ def connection(robot: Robot, hydro: ModelLike = "paper", q: jax.Array | None = N
     return _connection(robot, hydro_models.get(hydro), _shape(robot, q))
 
 
-@jax.jit
+@jit
 def _connection(robot: Robot, model: Any, q: jax.Array) -> jax.Array:
     def body_velocity(rate: jax.Array) -> jax.Array:
         return instantaneous(robot, q, rate, model).body_velocity
@@ -120,7 +121,7 @@ def power_metric(robot: Robot, hydro: ModelLike = "paper", q: jax.Array | None =
     return _power_metric(robot, hydro_models.get(hydro), _shape(robot, q))
 
 
-@jax.jit
+@jit
 def _power_metric(robot: Robot, model: Any, q: jax.Array) -> jax.Array:
     def multipliers(rate: jax.Array) -> jax.Array:
         return instantaneous(robot, q, rate, model).multipliers
@@ -154,7 +155,7 @@ def curvature(
     return -exterior + bracket_term if bracket else -exterior
 
 
-@jax.jit
+@jit
 def _curvature_parts(robot: Robot, model: Any, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """``d_j A_k - d_k A_j`` and ``[A_j, A_k]``, each ``(3, m, m)``."""
     a = _connection(robot, model, q)

@@ -35,6 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError, ParameterTypeError
+from vswim._compile import jit
 from vswim.dynamics import SwimResult
 
 __all__ = ["STRAIGHT_TOLERANCE", "Trajectory", "circle_radius", "pose_after", "trajectory", "turns"]
@@ -159,7 +160,7 @@ def _trajectory(result: SwimResult, periods: int) -> Trajectory:
     )
 
 
-_trajectory_jit = jax.jit(_trajectory, static_argnames="periods")
+_trajectory_jit = jit(_trajectory, static_argnames="periods")
 
 
 def trajectory(result: SwimResult, periods: int) -> Trajectory:

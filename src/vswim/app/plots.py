@@ -25,7 +25,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import jax
 import matplotlib as mpl
 import numpy as np
 from matplotlib.axes import Axes
@@ -39,6 +38,7 @@ from matplotlib.image import imsave
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+from vswim._compile import jit
 from vswim.app.figure_files import CONVERGENCE, CURVATURE, FIGURES, TRAJECTORY
 from vswim.app.io import write_atomic
 from vswim.dynamics import SwimResult
@@ -72,7 +72,7 @@ _POWER_UNIT = r"$6\pi\eta R_{\mathrm{char}} L^2\omega^2$"
 
 #: :func:`vswim.trajectory.turns` compiled as one program (applied eagerly, each of its
 #: operations would compile one).
-_turns = jax.jit(turns)
+_turns = jit(turns)
 
 
 def _shape_labels(robot: Robot) -> tuple[tuple[str, str], tuple[str, str]]:

@@ -22,6 +22,7 @@ import optax
 
 import vswim
 from vswim import objectives
+from vswim._compile import jit
 from vswim.app.config import Config, build_robot
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.optimise import Failure, OptimisationResult
@@ -30,7 +31,7 @@ from vswim.trajectory import circle_radius
 
 #: :func:`vswim.trajectory.circle_radius` compiled as one program (applied eagerly, each of its
 #: operations would compile one).
-_circle_radius = jax.jit(circle_radius)
+_circle_radius = jit(circle_radius)
 
 __all__ = [
     "JSON",

@@ -43,6 +43,7 @@ import vswim
 from vswim import _aot as aot
 from vswim import objectives
 from vswim._checks import as_float64
+from vswim._compile import jit
 from vswim.app import checkpoint, contact, resolution
 from vswim.app.config import (
     MAX_START_SAMPLES,
@@ -376,7 +377,7 @@ def _with_overrides(cfg: Config, steps: int | None, starts: int | None) -> Confi
 
 #: :func:`vswim.objectives.random_parameters` compiled as one program (applied eagerly, each of
 #: its operations would compile one).
-_random_parameters = jax.jit(objectives.random_parameters, static_argnums=2)
+_random_parameters = jit(objectives.random_parameters, static_argnums=2)
 
 
 def _starting_points(

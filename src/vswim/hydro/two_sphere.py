@@ -86,6 +86,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vswim._checks import ParameterError, ParameterTypeError, require_x64
+from vswim._compile import jit
 from vswim.hydro.base import Model, ModelLike, get
 
 __all__ = [
@@ -608,7 +609,7 @@ def model_mobility(model: ModelLike, radii: Sequence[float], dist: float) -> dic
     }
 
 
-@functools.partial(jax.jit, static_argnums=4)
+@functools.partial(jit, static_argnums=4)
 def _pair_matrix(
     model: Model, positions: jax.Array, drag: jax.Array, delta: jax.Array, resistance: bool
 ) -> jax.Array:

@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from vswim._compile import jit
 from vswim.objectives import Evaluation, Problem
 from vswim.optimise.step import (
     Optimiser,
@@ -113,7 +114,7 @@ class BatchResult(NamedTuple):
         return jax.tree_util.tree_map(lambda x: x[self.best], self.params)
 
 
-@functools.partial(jax.jit, static_argnames="optimiser")
+@functools.partial(jit, static_argnames="optimiser")
 def optimise_batch(problem: Problem, params: Any, optimiser: Optimiser) -> BatchResult:
     """Minimise the scaled loss of ``problem`` from every start in ``params`` (leading axis
     ``B``), each start by :func:`descend`, and evaluate the final points. Compiled per

@@ -60,6 +60,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim import _aot as aot
+from vswim._compile import jit
 from vswim.objectives import Evaluation, Problem
 from vswim.optimise import step as _step_module
 from vswim.optimise.step import Failure, Optimiser, StepOutput, advance, initial_status
@@ -143,7 +144,7 @@ class _Layout(NamedTuple):
         return out
 
 
-@functools.partial(jax.jit, static_argnames="layout")
+@functools.partial(jit, static_argnames="layout")
 def _value_and_grad(
     problem: Problem, x: jax.Array, layout: _Layout
 ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array, Evaluation]:

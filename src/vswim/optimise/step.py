@@ -35,6 +35,7 @@ import jax.numpy as jnp
 import optax
 
 from vswim._checks import ParameterError
+from vswim._compile import jit
 from vswim.objectives import Evaluation, Problem, evaluate, loss
 
 __all__ = [
@@ -337,13 +338,13 @@ def update(
     )
 
 
-@functools.partial(jax.jit, static_argnames="method")
+@functools.partial(jit, static_argnames="method")
 def _start(problem: Problem, params: Any, method: tuple[str, float, int]) -> tuple[Any, ...]:
     """:func:`begin` for every start (leading axis of ``params``)."""
     return jax.vmap(lambda p: begin(problem, p, method))(params)
 
 
-@functools.partial(jax.jit, static_argnames="method")
+@functools.partial(jit, static_argnames="method")
 def _step(
     problem: Problem,
     params: Any,
@@ -359,7 +360,7 @@ def _step(
     )
 
 
-@jax.jit
+@jit
 def _evaluate_all(problem: Problem, params: Any) -> Evaluation:
     """The :class:`~vswim.objectives.Evaluation` of every start's ``params``."""
     return jax.vmap(lambda p: _evaluate(problem, p))(params)

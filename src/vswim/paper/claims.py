@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim import analytic
+from vswim._compile import jit
 from vswim.dynamics import simulate
 from vswim.robots import VRobot
 from vswim.stroke import harmonic_stroke
@@ -76,7 +77,7 @@ def _refine(f: Callable[[jax.Array], jax.Array], x: jax.Array, steps: int = 40) 
         step = jnp.linalg.solve(jnp.atleast_2d(hess(x)), jnp.atleast_1d(grad(x)))
         return x - step.reshape(x.shape)
 
-    return jax.jit(lambda x: jax.lax.fori_loop(0, steps, newton, x))(x)
+    return jit(lambda x: jax.lax.fori_loop(0, steps, newton, x))(x)
 
 
 def _extremum_1d(f, lo: float, hi: float, sign: float) -> tuple[float, float]:

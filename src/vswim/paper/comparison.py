@@ -62,6 +62,7 @@ from scipy import optimize
 from vswim import hydro as hydro_models
 from vswim import small_amplitude
 from vswim._checks import require_x64
+from vswim._compile import jit
 from vswim._search import golden_max
 from vswim.hydro import MODELS
 from vswim.robots import LinearRobot, Robot, VRobot
@@ -291,7 +292,7 @@ _FAMILIES = {
 
 def _optimise(family: _Family, model: hydro_models.Model) -> dict[str, Optimum]:
     """Every problem's optimum of one robot family under ``model``: grid, then Nelder-Mead."""
-    forms = jax.jit(jax.vmap(lambda x: _forms(family.build(x), model)))
+    forms = jit(jax.vmap(lambda x: _forms(family.build(x), model)))
     w, g = (np.asarray(a) for a in forms(jnp.asarray(family.grid)))
     on_grid = _values(w, g)
     out = {}

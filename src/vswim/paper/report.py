@@ -23,6 +23,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from vswim import analytic
+from vswim._compile import jit
 from vswim._search import golden_max
 from vswim.app.io import write_atomic
 from vswim.app.plots import label_contours
@@ -310,7 +311,7 @@ def _u_map(path: Path, quick: bool) -> str:
 _B_PHI, _B_RHO = _FASTEST
 
 
-@functools.partial(jax.jit, static_argnames=("hydro", "samples"))
+@functools.partial(jit, static_argnames=("hydro", "samples"))
 def _drift_ratio(eps, delta, hydro: str, samples: int):
     """``V_sim / (eps^2 delta U coupling)`` at the fastest geometry, vmapped over eps, delta."""
     stroke = harmonic_stroke(np.pi / 2)

@@ -3,13 +3,21 @@ the paper reproduction), print what was done.
 
 JAX's 64-bit switch is turned on here, at import, before anything creates an array: the drift
 is a 1e-6 fraction of the velocity it averages (docs/model.md §1), so single precision would
-return noise. The subcommands live in one module each: :mod:`~vswim.app.cli.run`,
+return noise. So is XLA's choice of loop emitters for the whole process
+(:func:`vswim._compile.prefer_classic_emitters`: compiling is about twice as fast). The
+subcommands live in one module each: :mod:`~vswim.app.cli.run`,
 :mod:`~vswim.app.cli.evaluate`, :mod:`~vswim.app.cli.reproduce` and the sweep's.
 """
 
 from __future__ import annotations
 
-import jax
+import os
+
+from vswim._compile import prefer_classic_emitters
+
+prefer_classic_emitters(os.environ)
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -21,8 +29,6 @@ def _enable_compile_cache() -> None:
     Every program is kept, however quick to compile: a run also compiles dozens of small
     ones (one per JAX operation applied outside a compiled function), 20-100 ms each, which
     together cost a second or more; read back from the cache they cost a few ms each."""
-    import os
-
     cache = os.environ.get("VSWIM_JAX_CACHE", os.path.expanduser("~/.cache/vswim/jax"))
     if cache:
         jax.config.update("jax_compilation_cache_dir", cache)
@@ -32,7 +38,6 @@ def _enable_compile_cache() -> None:
 _enable_compile_cache()
 
 import argparse  # noqa: E402
-import os  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import jax
 import numpy as np
 
+from vswim._compile import jit
 from vswim.app.config.sections import Config, ObjectiveConfig
 from vswim.dynamics import SwimResult, simulate
 from vswim.objectives import Problem, coefficient_norm
@@ -17,7 +17,7 @@ from vswim.stroke import FourierStroke
 
 #: :func:`vswim.objectives.coefficient_norm` compiled as one program (applied eagerly, each of
 #: its operations would compile one).
-compiled_coefficient_norm = jax.jit(coefficient_norm)
+compiled_coefficient_norm = jit(coefficient_norm)
 
 __all__ = ["build_optimiser", "build_problem", "build_robot", "build_stroke", "simulate_initial"]
 

@@ -17,10 +17,10 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-import jax
 import numpy as np
 
 from vswim import robots
+from vswim._compile import jit
 from vswim.app.config.build import (
     build_problem,
     build_robot,
@@ -60,7 +60,7 @@ __all__ = ["load_config", "parse_config", "validate"]
 
 #: :func:`vswim.objectives.decode` compiled as one program (applied eagerly, each of its
 #: operations would compile one).
-_decode = jax.jit(decode)
+_decode = jit(decode)
 
 
 def validate(cfg: Config, tables: Mapping[str, Table]) -> Config:

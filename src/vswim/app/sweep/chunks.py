@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from vswim._compile import jit
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.app.sweep.points import evaluate_point, optimise_point
 from vswim.app.sweep.spec import SweepSpec
@@ -56,7 +57,7 @@ def _compiled(
     over ``devices`` along the points, and that sharding."""
     sharding = NamedSharding(_mesh(devices), PartitionSpec("points"))
     make = evaluate_point if spec.mode == "evaluate" else optimise_point
-    fn = jax.jit(jax.vmap(make(spec.base, model)), in_shardings=sharding, out_shardings=sharding)
+    fn = jit(jax.vmap(make(spec.base, model)), in_shardings=sharding, out_shardings=sharding)
     return fn, sharding
 
 
