@@ -426,6 +426,40 @@ def test_failure_codes_name_their_reasons():
     assert tuple(f.message for f in Failure) == FAILURES
 
 
+def _judged_points():
+    """Eight iterates: good, then each way of being bad, with the loss ``+inf`` wherever the
+    point is not feasible (as :func:`vswim.objectives.evaluate` makes it), and the code each
+    must get (infeasibility first, in the order arm, angle, overlap, dissipation; a NaN
+    clearance is not feasible, and not one of the named ways)."""
+    inf, nan = np.inf, np.nan
+    clearance = np.array([0.1, -0.1, -0.1, 0.1, 0.1, 0.1, 0.1, nan])
+    min_arm = np.array([1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    angle = np.array([0.5, 0.5, 0.5, -0.1, 0.5, 0.5, 0.5, 0.5])
+    dissipative = np.array([True, True, True, True, False, True, True, True])
+    value = np.array([1.0, inf, inf, inf, inf, nan, 2.0, inf])
+    gnorm = np.array([1.0, nan, nan, nan, nan, nan, inf, nan])
+    zero = np.zeros(8)
+    ev = objectives.Evaluation(value, value, zero, zero, zero, zero, clearance, min_arm, angle,
+                               dissipative, zero, zero, zero)  # fmt: skip
+    expected = [Failure.NONE, Failure.OVERLAP, Failure.ARM, Failure.ANGLE,
+                Failure.NOT_DISSIPATIVE, Failure.NON_FINITE_OBJECTIVE,
+                Failure.NON_FINITE_GRADIENT, Failure.NON_FINITE_OBJECTIVE]  # fmt: skip
+    return value, gnorm, ev, [int(f) for f in expected]
+
+
+@pytest.mark.parametrize("xp", [np, jnp], ids=["numpy", "jax"])
+def test_a_verdict_judged_on_the_loss_alone_and_diagnosed_is_the_full_verdict(xp):
+    value, gnorm, ev, expected = _judged_points()
+    ev = jax.tree_util.tree_map(xp.asarray, ev)
+    full = optimise_module.step.verdict(xp.asarray(value), xp.asarray(gnorm), ev, xp=xp)
+    alone = optimise_module.step.verdict(xp.asarray(value), xp.asarray(gnorm), xp=xp)
+    assert np.asarray(full).tolist() == expected
+    # the loss and gradient alone make the same good/bad decision, and name only that
+    assert (np.asarray(alone) != 0).tolist() == [e != 0 for e in expected]
+    assert set(np.asarray(alone).tolist()) <= {0, 1, 2}
+    assert np.asarray(optimise_module.step.diagnose(alone, ev, xp=xp)).tolist() == expected
+
+
 def _host_steps(states: list[LoopState]) -> np.ndarray:
     """Updates each start took in the host driver: the steps it entered still active."""
     return np.sum([~(s.failed | s.converged) for s in states[:-1]], axis=0)

@@ -56,6 +56,7 @@ from vswim.optimise.step import (
     _start,
     _step,
     advance,
+    diagnose,
     initial_status,
     is_active,
 )
@@ -266,6 +267,16 @@ def _advance(
         return advance(status, step, active, previous, host, rules, xp=np)
 
 
+def _diagnosed(problem: Problem, out: StepOutput) -> np.ndarray:
+    """The verdicts of a step (:func:`~vswim.optimise.step._step` judges a refused L-BFGS
+    iterate on its loss and gradient alone) with each bad iterate's reason named from the
+    evaluation of the proposed parameters: the final evaluation's program, compiled anyway,
+    instead of a third simulation in every step."""
+    ev = aot.call(_evaluate_all, "evaluate", problem, out.proposed)
+    host = jax.tree_util.tree_map(np.asarray, ev)
+    return np.asarray(diagnose(np.asarray(out.verdict), host, xp=np))
+
+
 #: Threads that compile programs ahead of their first call (:func:`precompile`).
 _COMPILERS: concurrent.futures.ThreadPoolExecutor | None = None
 
@@ -425,6 +436,9 @@ def optimise(
             break
         out = aot.call(_step, "step", problem, params, opt_state, value, grad,
                        jnp.asarray(active), method=optimiser.method)  # fmt: skip
+        if np.asarray(out.verdict).any():
+            ready(compiling.get("evaluate"))
+            out = out._replace(verdict=_diagnosed(problem, out))
         status = _host(_advance(status, k, active, losses[k - 1], out, optimiser.rules))
         params, opt_state, value, grad = out.params, out.state, out.value, out.grad
         loss_k, gnorm_k = np.asarray(out.value), np.asarray(out.gnorm)

@@ -317,7 +317,7 @@ class _Run:
         yes, no = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
         out = StepOutput._make(
             [None, None, np.array([p.value]), None, np.array([p.gnorm]), yes, no,
-             np.array([p.code]), no]
+             np.array([p.code]), no, None]
         )  # fmt: skip
         previous = np.array([self.losses[b][-1]])
         self.one = advance(self.one, k, yes, previous, out, self.optimiser.rules, xp=np)

@@ -49,6 +49,7 @@ __all__ = [
     "Status",
     "StepOutput",
     "advance",
+    "diagnose",
     "feasible",
     "initial_status",
     "is_active",
@@ -202,21 +203,45 @@ def feasible(ev: Evaluation) -> jax.Array:
     return (ev.clearance > 0) & (ev.min_arm > 0) & (ev.angle_margin > 0) & ev.dissipative
 
 
-def verdict(value: jax.Array, gnorm: jax.Array, ev: Evaluation) -> jax.Array:
+def verdict(value: Any, gnorm: Any, ev: Evaluation | None = None, xp: Any = jnp) -> Any:
     """The :class:`Failure` code of an iterate with scaled loss ``value``, gradient norm
     ``gnorm`` and evaluation ``ev``: 0 (:attr:`Failure.NONE`) for a good iterate (finite loss
     and gradient, :func:`feasible`), else what is wrong (infeasibility first: it makes the loss
-    ``+inf``). An ``int32`` array of the broadcast shape."""
-    good = jnp.isfinite(value) & jnp.isfinite(gnorm) & feasible(ev)
-    reason = jnp.select(
-        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~ev.dissipative,
-         ~jnp.isfinite(value), ~jnp.isfinite(gnorm)],
-        [int(Failure.ARM), int(Failure.ANGLE), int(Failure.OVERLAP),
-         int(Failure.NOT_DISSIPATIVE), int(Failure.NON_FINITE_OBJECTIVE),
-         int(Failure.NON_FINITE_GRADIENT)],
-        default=int(Failure.NON_FINITE_OBJECTIVE),
+    ``+inf``). An ``int32`` array of the broadcast shape.
+
+    Without ``ev`` only the loss and gradient are judged: the same decision, good or bad, for
+    the loss of :func:`vswim.objectives.evaluate` (``+inf`` wherever the point is not
+    feasible), but a bad iterate is only said to have a non-finite loss or gradient;
+    :func:`diagnose` names the reason from its evaluation afterwards. ``xp`` is the array
+    module, as for :func:`initial_status`."""
+    finite_reason = xp.where(
+        ~xp.isfinite(value), int(Failure.NON_FINITE_OBJECTIVE),
+        xp.where(~xp.isfinite(gnorm), int(Failure.NON_FINITE_GRADIENT), 0),
     )  # fmt: skip
-    return jnp.where(good, 0, reason).astype(jnp.int32)
+    if ev is None:
+        return finite_reason.astype(xp.int32)
+    bad = ~feasible(ev) | (finite_reason != 0)
+    known = xp.where(finite_reason != 0, finite_reason, int(Failure.NON_FINITE_OBJECTIVE))
+    return xp.where(bad, _named(ev, known, xp), 0).astype(xp.int32)
+
+
+def diagnose(code: Any, ev: Evaluation, xp: Any = jnp) -> Any:
+    """The codes ``code`` of iterates judged without their evaluation (:func:`verdict` with no
+    ``ev``), with the reason of each bad one named from its evaluation ``ev``: what
+    :func:`verdict` with the evaluation gives (for the loss of
+    :func:`vswim.objectives.evaluate`, whose good iterates are feasible)."""
+    return xp.where(code != 0, _named(ev, code, xp), 0).astype(xp.int32)
+
+
+def _named(ev: Evaluation, otherwise: Any, xp: Any) -> Any:
+    """The first way the point ``ev`` describes is not feasible (arm, angle, overlap, not
+    dissipative), else ``otherwise``."""
+    return xp.select(
+        [ev.min_arm <= 0, ev.angle_margin <= 0, ev.clearance <= 0, ~ev.dissipative],
+        [int(Failure.ARM), int(Failure.ANGLE), int(Failure.OVERLAP),
+         int(Failure.NOT_DISSIPATIVE)],
+        default=otherwise,
+    )  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -270,6 +295,8 @@ class StepOutput(NamedTuple):
             inactive start).
         edge: whether the L-BFGS line search met a non-finite or infeasible point at every
             trial step it kept.
+        proposed: the parameters the update proposed (taken or not), where a refused
+            update's :func:`verdict` can be looked into.
     """
 
     params: Any
@@ -281,6 +308,7 @@ class StepOutput(NamedTuple):
     restarted: jax.Array
     verdict: jax.Array
     edge: jax.Array
+    proposed: Any
 
 
 def update(
@@ -291,11 +319,18 @@ def update(
     grad: Any,
     active: jax.Array,
     method: tuple[str, float, int],
+    diagnose: bool = True,
 ) -> StepOutput:
     """One update of one start (traceable; no leading axis). A start that is inactive, or
     whose update lands on a non-finite or infeasible iterate, keeps its parameters (and gets a
     non-zero verdict); an L-BFGS update that goes uphill (a failed line search) is refused and
-    the method restarted from the current point."""
+    the method restarted from the current point.
+
+    ``diagnose=False`` leaves out of an L-BFGS update the evaluation that only names why a
+    refused iterate is bad (its verdict is then judged on the loss and gradient alone, the
+    same decision: :func:`verdict`); the caller names the reason from the ``proposed``
+    parameters. The line search has evaluated the loss and its gradient at the new iterate
+    already; a third simulation in the compiled step would make it a quarter larger."""
     opt = _transformation(method)
     if method[0] == "lbfgs":
         updates, new_state = opt.update(
@@ -310,7 +345,7 @@ def update(
         new_value = optax.tree.get(new_state, "value")
         new_grad = optax.tree.get(new_state, "grad")
         new_gnorm = optax.tree.norm(new_grad)
-        code = verdict(new_value, new_gnorm, _evaluate(problem, new_params))
+        code = verdict(new_value, new_gnorm, _evaluate(problem, new_params) if diagnose else None)
         # zoom marks a last trial outside the domain (non-finite) by an infinite error
         info = optax.tree.get(new_state, "info")
         edge = jnp.isinf(info.decrease_error) & (info.num_linesearch_steps > 0)
@@ -335,6 +370,7 @@ def update(
         restart,
         jnp.where(active, code, 0),
         active & edge,
+        new_params,
     )
 
 
@@ -354,8 +390,9 @@ def _step(
     active: jax.Array,
     method: tuple[str, float, int],
 ) -> StepOutput:
-    """:func:`update` of every start (leading axis), compiled once per ``method``."""
-    return jax.vmap(functools.partial(update, problem, method=method))(
+    """:func:`update` of every start (leading axis), compiled once per ``method``; a refused
+    L-BFGS update's reason is left to the caller (``diagnose=False``: :func:`diagnose`)."""
+    return jax.vmap(functools.partial(update, problem, method=method, diagnose=False))(
         params, state, value, grad, active
     )
 
