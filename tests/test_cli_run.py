@@ -467,7 +467,7 @@ def nan_between(monkeypatch):
     (a fault injected into ``vswim.optimise``; compiled steps are dropped before and after)."""
 
     def clear():
-        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all):
+        for fn in (optimise_module._start, optimise_module._step):
             fn.clear_cache()
 
     def install(lo, hi):

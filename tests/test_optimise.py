@@ -290,7 +290,7 @@ def poison(monkeypatch):
     ``vswim.optimise``); compiled steps are dropped before and after."""
 
     def clear():
-        for fn in (optimise_module._start, optimise_module._step, optimise_module._evaluate_all,
+        for fn in (optimise_module._start, optimise_module._step,
                    optimise_module.optimise_batch):  # fmt: skip
             fn.clear_cache()
 

@@ -2,7 +2,7 @@
 
 A warm ``vswim run`` finds its compiled programs in JAX's on-disk compilation cache, but JAX
 can only look them up by the program itself, so it first traces and lowers each one again:
-about a second for the optimiser's step, start and final evaluation and the simulation. With
+about a second for the optimiser's step and start and the simulation. With
 :func:`enable`, :func:`call` and :func:`lower` keep each program they are asked for in a folder
 as a ``jax.export.Exported`` (its StableHLO, in JAX's own serialised form), under a key made of
 what determines the traced program: the function's name, the tree structure of its arguments

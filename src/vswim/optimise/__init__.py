@@ -21,10 +21,10 @@ it (with the same result, progress and stopping rules, but no ``resume``), the b
 does not (:data:`COMPILED` lists the optimisers both drivers run, :data:`HOST_DRIVEN` the
 others).
 
-:func:`optimise` compiles its three programs (start, step, final evaluation) in two
-background threads as soon as it is called (:func:`precompile`, :func:`compile_soon`), each
-waited for before its first call: on two cores the start and the final evaluation compile
-while the step does.
+:func:`optimise` compiles its two programs (the start, which also evaluates the final
+parameters, and the step) in two background threads as soon as it is called
+(:func:`precompile`, :func:`compile_soon`), each waited for before its first call: on two
+cores the start compiles while the step does.
 """
 
 from vswim.optimise.batch import BatchResult as BatchResult
@@ -45,7 +45,6 @@ from vswim.optimise.step import HOST_DRIVEN as HOST_DRIVEN
 from vswim.optimise.step import OPTIMISERS as OPTIMISERS
 from vswim.optimise.step import Failure as Failure
 from vswim.optimise.step import Optimiser as Optimiser
-from vswim.optimise.step import _evaluate_all as _evaluate_all
 from vswim.optimise.step import _start as _start
 from vswim.optimise.step import _step as _step
 from vswim.optimise.step import feasible as feasible

@@ -61,7 +61,7 @@ def descend(problem: Problem, params: Any, optimiser: Optimiser) -> Descent:
     ``lax.while_loop`` that stops when the start is no longer active (failed or converged) or
     after ``optimiser.steps`` updates. Traceable; vmap it over starts."""
     method, rules = optimiser.method, optimiser.rules
-    opt_state, value, grad, gnorm, verdict = begin(problem, params, method)
+    opt_state, value, grad, gnorm, verdict, _ = begin(problem, params, method)
     first = Descent(
         jnp.zeros((), dtype=jnp.int64), params, opt_state, value, grad, gnorm,
         initial_status(verdict, gnorm, rules),

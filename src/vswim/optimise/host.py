@@ -52,7 +52,6 @@ from vswim.optimise.step import (
     Rules,
     Status,
     StepOutput,
-    _evaluate_all,
     _start,
     _step,
     advance,
@@ -267,12 +266,12 @@ def _advance(
         return advance(status, step, active, previous, host, rules, xp=np)
 
 
-def _diagnosed(problem: Problem, out: StepOutput) -> np.ndarray:
+def _diagnosed(problem: Problem, out: StepOutput, optimiser: Optimiser) -> np.ndarray:
     """The verdicts of a step (:func:`~vswim.optimise.step._step` judges a refused L-BFGS
     iterate on its loss and gradient alone) with each bad iterate's reason named from the
-    evaluation of the proposed parameters: the final evaluation's program, compiled anyway,
-    instead of a third simulation in every step."""
-    ev = aot.call(_evaluate_all, "evaluate", problem, out.proposed)
+    evaluation of the proposed parameters: by the start's program, compiled anyway, instead
+    of a third simulation in every step."""
+    ev = aot.call(_start, "start", problem, out.proposed, method=optimiser.method)[-1]
     host = jax.tree_util.tree_map(np.asarray, ev)
     return np.asarray(diagnose(np.asarray(out.verdict), host, xp=np))
 
@@ -312,10 +311,10 @@ def ready(future: concurrent.futures.Future[Any] | None) -> None:
 def precompile(
     problem: Problem, params: dict[str, jax.Array], optimiser: Optimiser = _DEFAULT
 ) -> dict[str, concurrent.futures.Future[Any]]:
-    """Compile the three programs of ``optimise(problem, params, optimiser)`` in background
-    threads, two at a time (:func:`compile_soon`): the start, the step and the final
-    evaluation. The step's argument types are the start's results (from its lowering, in this
-    thread). Returns the futures by name (``"start"``, ``"step"``, ``"evaluate"``)."""
+    """Compile the two programs of ``optimise(problem, params, optimiser)`` in background
+    threads, at once (:func:`compile_soon`): the start (which also evaluates the final
+    parameters) and the step. The step's argument types are the start's results (from its
+    lowering, in this thread). Returns the futures by name (``"start"``, ``"step"``)."""
     method = optimiser.method
     start, (opt_state, value, grad, *_) = aot.lower(_start, "start", problem, params, method=method)
     active = jax.ShapeDtypeStruct(value.shape, np.dtype(bool))
@@ -324,12 +323,7 @@ def precompile(
         args = (problem, params, opt_state, value, grad, active)
         return aot.lower(_step, "step", *args, method=method)[0]
 
-    return {
-        # the largest first, so that the other thread takes the other two meanwhile
-        "step": compile_soon(step),
-        "start": compile_soon(lambda: start),
-        "evaluate": compile_soon(lambda: aot.lower(_evaluate_all, "evaluate", problem, params)[0]),
-    }
+    return {"step": compile_soon(step), "start": compile_soon(lambda: start)}
 
 
 #: The argument types :func:`optimise` has compiled its programs for in this process.
@@ -356,7 +350,7 @@ _LOCK = threading.Lock()
 
 
 def _initial_state(problem: Problem, params: Any, optimiser: Optimiser) -> LoopState:
-    opt_state, value, grad, gnorm, verdict = aot.call(
+    opt_state, value, grad, gnorm, verdict, _ = aot.call(
         _start, "start", problem, params, method=optimiser.method
     )
     status = _host(initial_status(np.asarray(verdict), np.asarray(gnorm), optimiser.rules, xp=np))
@@ -437,8 +431,7 @@ def optimise(
         out = aot.call(_step, "step", problem, params, opt_state, value, grad,
                        jnp.asarray(active), method=optimiser.method)  # fmt: skip
         if np.asarray(out.verdict).any():
-            ready(compiling.get("evaluate"))
-            out = out._replace(verdict=_diagnosed(problem, out))
+            out = out._replace(verdict=_diagnosed(problem, out, optimiser))
         status = _host(_advance(status, k, active, losses[k - 1], out, optimiser.rules))
         params, opt_state, value, grad = out.params, out.state, out.value, out.grad
         loss_k, gnorm_k = np.asarray(out.value), np.asarray(out.gnorm)
@@ -456,10 +449,9 @@ def optimise(
         raise OptimisationError(
             "every start stopped on a bad iterate: " + "; ".join(state.failures()), state
         )
-    ready(compiling.get("evaluate"))
     if compiling:
         # the garbage compiling left (lowered modules, traces) is collected now, not by a full
         # collection in the middle of the next, compiled solve (0.1 s there)
         gc.collect()
-    evaluation = aot.call(_evaluate_all, "evaluate", problem, state.params)
+    evaluation = aot.call(_start, "start", problem, state.params, method=optimiser.method)[-1]
     return OptimisationResult.of(state, evaluation)

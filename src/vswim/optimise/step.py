@@ -265,6 +265,11 @@ def _strong(tree: Any) -> Any:
 def measure(problem: Problem, params: Any) -> tuple[jax.Array, Any, jax.Array, jax.Array]:
     """Scaled loss, its gradient and the gradient's norm at ``params`` (one start), and the
     :func:`verdict` on that iterate."""
+    return _measured(problem, params)[:4]
+
+
+def _measured(problem: Problem, params: Any) -> tuple[Any, ...]:
+    """:func:`measure` and the :class:`~vswim.objectives.Evaluation` it judged."""
 
     def scaled(p: Any) -> tuple[jax.Array, Evaluation]:
         ev = _evaluate(problem, p)
@@ -272,14 +277,14 @@ def measure(problem: Problem, params: Any) -> tuple[jax.Array, Any, jax.Array, j
 
     (value, ev), grad = jax.value_and_grad(scaled, has_aux=True)(params)
     gnorm = optax.tree.norm(grad)
-    return value, grad, gnorm, verdict(value, gnorm, ev)
+    return value, grad, gnorm, verdict(value, gnorm, ev), ev
 
 
 def begin(problem: Problem, params: Any, method: tuple[str, float, int]) -> tuple[Any, ...]:
-    """The optimiser state of one start and its :func:`measure` at ``params``:
-    ``(opt_state, value, grad, gnorm, verdict)``."""
-    value, grad, gnorm, code = measure(problem, params)
-    return _strong(_transformation(method).init(params)), value, grad, gnorm, code
+    """The optimiser state of one start and its :func:`measure` at ``params``, with the
+    evaluation there: ``(opt_state, value, grad, gnorm, verdict, evaluation)``."""
+    value, grad, gnorm, code, ev = _measured(problem, params)
+    return _strong(_transformation(method).init(params)), value, grad, gnorm, code, ev
 
 
 class StepOutput(NamedTuple):
@@ -376,7 +381,9 @@ def update(
 
 @functools.partial(jit, static_argnames="method")
 def _start(problem: Problem, params: Any, method: tuple[str, float, int]) -> tuple[Any, ...]:
-    """:func:`begin` for every start (leading axis of ``params``)."""
+    """:func:`begin` for every start (leading axis of ``params``): also the program that
+    evaluates the starts' final parameters (its ``evaluation``), so that an optimisation
+    compiles two programs, this and :func:`_step`."""
     return jax.vmap(lambda p: begin(problem, p, method))(params)
 
 
@@ -395,12 +402,6 @@ def _step(
     return jax.vmap(functools.partial(update, problem, method=method, diagnose=False))(
         params, state, value, grad, active
     )
-
-
-@jit
-def _evaluate_all(problem: Problem, params: Any) -> Evaluation:
-    """The :class:`~vswim.objectives.Evaluation` of every start's ``params``."""
-    return jax.vmap(lambda p: _evaluate(problem, p))(params)
 
 
 # --------------------------------------------------------------------------------------------
