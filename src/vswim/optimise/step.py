@@ -324,14 +324,14 @@ def update(
     grad: Any,
     active: jax.Array,
     method: tuple[str, float, int],
-    diagnose: bool = True,
+    name_reason: bool = True,
 ) -> StepOutput:
     """One update of one start (traceable; no leading axis). A start that is inactive, or
     whose update lands on a non-finite or infeasible iterate, keeps its parameters (and gets a
     non-zero verdict); an L-BFGS update that goes uphill (a failed line search) is refused and
     the method restarted from the current point.
 
-    ``diagnose=False`` leaves out of an L-BFGS update the evaluation that only names why a
+    ``name_reason=False`` leaves out of an L-BFGS update the evaluation that only names why a
     refused iterate is bad (its verdict is then judged on the loss and gradient alone, the
     same decision: :func:`verdict`); the caller names the reason from the ``proposed``
     parameters. The line search has evaluated the loss and its gradient at the new iterate
@@ -350,7 +350,8 @@ def update(
         new_value = optax.tree.get(new_state, "value")
         new_grad = optax.tree.get(new_state, "grad")
         new_gnorm = optax.tree.norm(new_grad)
-        code = verdict(new_value, new_gnorm, _evaluate(problem, new_params) if diagnose else None)
+        judged = _evaluate(problem, new_params) if name_reason else None
+        code = verdict(new_value, new_gnorm, judged)
         # zoom marks a last trial outside the domain (non-finite) by an infinite error
         info = optax.tree.get(new_state, "info")
         edge = jnp.isinf(info.decrease_error) & (info.num_linesearch_steps > 0)
@@ -398,8 +399,8 @@ def _step(
     method: tuple[str, float, int],
 ) -> StepOutput:
     """:func:`update` of every start (leading axis), compiled once per ``method``; a refused
-    L-BFGS update's reason is left to the caller (``diagnose=False``: :func:`diagnose`)."""
-    return jax.vmap(functools.partial(update, problem, method=method, diagnose=False))(
+    L-BFGS update's reason is left to the caller (``name_reason=False``: :func:`diagnose`)."""
+    return jax.vmap(functools.partial(update, problem, method=method, name_reason=False))(
         params, state, value, grad, active
     )
 
