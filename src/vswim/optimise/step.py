@@ -4,8 +4,9 @@ inside a ``lax.while_loop``).
 
 Contract:
 
-* :func:`update` advances one start by one optax update (Adam, or L-BFGS with a zoom line
-  search) and judges the new iterate (:func:`verdict`); an update that lands on a bad iterate,
+* :func:`update` advances one start by one optax update (Adam, or L-BFGS with optax's zoom
+  line search evaluating the loss once per trial step, :mod:`vswim.optimise.linesearch`) and
+  judges the new iterate (:func:`verdict`); an update that lands on a bad iterate,
   or an L-BFGS update that would go uphill, is not taken. :func:`_step` is the same update
   vmapped over the starts and compiled; :func:`_start` measures the starting points.
 * :func:`advance` is the one place the stopping rules live: given a start's :class:`Status`
@@ -37,6 +38,7 @@ import optax
 from vswim._checks import ParameterError
 from vswim._compile import jit
 from vswim.objectives import Evaluation, Problem, evaluate, loss
+from vswim.optimise.linesearch import lbfgs
 
 __all__ = [
     "COMPILED",
@@ -177,7 +179,7 @@ def _transformation(method: tuple[str, float, int]) -> optax.GradientTransformat
         )
     if name == "adam":
         return optax.adam(learning_rate)
-    return optax.lbfgs(memory_size=memory)
+    return lbfgs(memory_size=memory)
 
 
 # --------------------------------------------------------------------------------------------
