@@ -371,16 +371,18 @@ def _power_scale(problem: Problem, robot, unit: FourierStroke) -> jax.Array:
     def frozen_log_power(log_s):
         return log_power(*frozen, log_s)
 
-    log_s = 0.5 * (target - frozen_log_power(jnp.zeros(())))  # exact if P ~ s^2
-
-    def newton(_, carry):
+    def newton(step, carry):
         log_s, _ = carry
         value, slope = jax.jvp(frozen_log_power, (log_s,), (jnp.ones_like(log_s),))
+        # the first step, from s = 1, takes the small-amplitude slope 2 (exact if P ~ s^2)
+        # rather than the measured one: the same guess as a separate evaluation would give,
+        # without a second copy of the simulation in the program
+        slope = jnp.where(step == 0, 2.0, slope)
         return log_s - (value - target) / slope, slope
 
     # a loop rather than unrolled steps: the simulation is compiled once, not once per step
     log_s, slope = jax.lax.fori_loop(
-        0, _POWER_NEWTON_STEPS, newton, (log_s, jnp.full_like(log_s, 2.0))
+        0, 1 + _POWER_NEWTON_STEPS, newton, (jnp.zeros_like(target), jnp.full_like(target, 2.0))
     )
     log_s, slope = jax.lax.stop_gradient((log_s, slope))
     return jnp.exp(log_s - (log_power(robot, unit, problem.eps, log_s) - target) / slope)
