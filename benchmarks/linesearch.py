@@ -27,7 +27,6 @@ import numpy as np
 import optax
 import problems
 
-import vswim  # noqa: F401  (float64, as vswim sets it)
 from vswim._compile import jit
 from vswim.objectives import loss
 from vswim.optimise import linesearch
@@ -51,6 +50,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", help="write the numbers to this file")
     args = parser.parse_args()
+    jax.config.update("jax_enable_x64", True)
 
     problem, params = problems.vswim_problem(args.problem)
     rng = np.random.default_rng(0)
@@ -58,7 +58,7 @@ def main() -> None:
         lambda p: jnp.asarray(
             np.asarray(p)[None] * (1 + 0.1 * rng.standard_normal((args.starts, *np.shape(p))))
         ),
-        jax.tree.map(lambda p: p[0] if np.ndim(p) > 1 else p, params),
+        jax.tree.map(lambda p: p[0], params),  # the batch of one, without its axis
     )
     kinds = {"optax": optax.lbfgs(memory_size=10), "one evaluation": linesearch.lbfgs(10)}
     compiled, compile_s = {}, {k: [] for k in kinds}
