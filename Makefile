@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/compile.py --json benchmarks/compile.json --plot benchmarks/compile.png
+	$(BIN)/python benchmarks/linesearch.py --json benchmarks/linesearch.json
 
 notebooks: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[notebooks]'
