@@ -29,5 +29,8 @@ def test_the_example_runs(example):
 
 def test_the_example_type_checks(example):
     mypy = pytest.importorskip("mypy.api")
-    stdout, stderr, status = mypy.run([str(example), "--no-incremental"])
+    # mypy's own cache of the project (`make test` has just checked src into it): what the
+    # example imports is read back if unchanged, and only the example is checked afresh
+    cache = README.parent / ".mypy_cache"
+    stdout, stderr, status = mypy.run([str(example), "--cache-dir", str(cache)])
     assert status == 0, stdout + stderr
