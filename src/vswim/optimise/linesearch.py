@@ -16,11 +16,13 @@ of the line search here runs optax's own step twice around one evaluation:
 2. the loss and its gradient at ``w + eta u``, computed once, outside any ``cond``;
 3. optax's step again, its evaluation answering with those numbers.
 
-Step 3 does the same arithmetic on the same numbers as optax's step, so the iterates, the
-step sizes and the line search's diagnostics are optax's to the last bit
-(``tests/test_linesearch.py`` compares them with ``optax.lbfgs``). Should a branch ever ask for a
-point other than the probed one, its evaluation answers NaN, which the optimiser refuses as a
-bad iterate, rather than a value belonging to another point.
+Step 3 does optax's arithmetic on the numbers optax's evaluation would return, so the
+trial steps and the line search's decisions are optax's. The loss and its gradient are
+evaluated outside optax's ``cond``, where XLA may fuse their arithmetic otherwise: they can
+differ from optax's in the last bit, and an optimisation carries that along as rounding
+(``tests/test_linesearch.py`` compares the walk with ``optax.lbfgs``). Should a branch ever ask
+for a point other than the probed one, its evaluation answers NaN, which the optimiser refuses
+as a bad iterate, rather than a value belonging to another point.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def scale_by_zoom_linesearch(
 ) -> optax.GradientTransformationExtraArgs:
     """``optax.scale_by_zoom_linesearch`` (its other settings at optax's defaults) with one
     evaluation of ``value_fn`` and its gradient per trial step, and otherwise the same
-    transformation: the same state, the same step sizes, bit for bit.
+    transformation: the same state and the same trial steps (numbers to rounding).
 
     Args:
         max_linesearch_steps: the most trial steps per update.
@@ -121,5 +123,5 @@ def _one_evaluation(
 
 def lbfgs(memory_size: int) -> optax.GradientTransformationExtraArgs:
     """``optax.lbfgs(memory_size=...)``, its zoom line search evaluating once per trial step
-    (:func:`scale_by_zoom_linesearch`); the same iterates as optax's, bit for bit."""
+    (:func:`scale_by_zoom_linesearch`); the same iterates as optax's, to rounding."""
     return optax.lbfgs(memory_size=memory_size, linesearch=scale_by_zoom_linesearch())
