@@ -7,8 +7,11 @@ run once per module and shared between the tests; reruns of the same problem hit
 
 from __future__ import annotations
 
+import ast
 import json
+import logging
 import math
+import re
 from pathlib import Path
 
 import jax
@@ -657,3 +660,73 @@ def test_an_under_resolved_run_warns_and_names_samples(tmp_path):
     status, _, _ = run_cli(["run", str(config), "--out", str(tmp_path / "fine")])
     finer = json.loads((tmp_path / "fine" / "result.json").read_text())
     assert status == 0 and finer["resolution_error"]["max"] < 1e-2 * expected[worst]
+
+
+def _program_names() -> set[str]:
+    """The functions vswim compiles as programs, read from its sources: decorated with ``jit``
+    (or ``functools.partial(jit, ...)``), or passed to ``jit(...)`` or ``at_the_edge(...)``
+    (``jit(jax.vmap(f))`` is named after ``f``)."""
+
+    def named(node: ast.expr) -> str | None:
+        while isinstance(node, ast.Call) and node.args:
+            node = node.args[0]
+        if isinstance(node, ast.Name):
+            return node.id
+        if isinstance(node, ast.Attribute):
+            return node.attr
+        return "<lambda>" if isinstance(node, ast.Lambda) else None
+
+    def compiles(node: ast.expr) -> bool:
+        name = named(node) if isinstance(node, (ast.Name, ast.Attribute)) else None
+        return name in ("jit", "at_the_edge")
+
+    names: set[str] = set()
+    for path in (ROOT / "src" / "vswim").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and any(
+                compiles(d)
+                or (
+                    isinstance(d, ast.Call)
+                    and (compiles(d.func) or (d.args and compiles(d.args[0])))
+                )
+                for d in node.decorator_list
+            ):
+                names.add(node.name)
+            elif isinstance(node, ast.Call) and compiles(node.func) and node.args:
+                names.add(named(node.args[0]) or "")
+    return names
+
+
+@pytest.mark.parametrize(
+    "name", ["paper_phase.toml", "default.toml", "max_efficiency.toml", "paper_codesign.toml"]
+)
+def test_a_run_applies_no_jax_operation_outside_its_programs(tmp_path, name):
+    """Every program a V-robot run compiles (or reads from the cache) is one of vswim's: no
+    JAX operation is applied on its own (each would trace, lower and compile a program of one
+    operation, about 10-20 ms apiece, also on a warm start). The in-memory caches are cleared
+    first, so that what an earlier test compiled is compiled, and logged, again."""
+    programs = _program_names()
+    assert {"_simulate", "_start", "_step", "decode"} <= programs  # the reader finds them
+    compiled: list[str] = []
+
+    class Log(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            found = re.search(r"Finished XLA compilation of jit\((.+?)\) in", record.getMessage())
+            if found:
+                compiled.append(found.group(1))
+
+    handler, logger = Log(), logging.getLogger("jax._src.dispatch")  # where JAX logs it
+    logger.addHandler(handler)
+    jax.clear_caches()
+    args = [a for a in VARIANTS[name] if a != "--no-figures"] + ["--no-figures"]
+    # for every thread (the optimiser's programs compile in the background)
+    previous = jax.config.jax_log_compiles
+    jax.config.update("jax_log_compiles", True)
+    try:
+        status = main(["run", str(CONFIGS / name), "--out", str(tmp_path / "o"), *args])
+    finally:
+        jax.config.update("jax_log_compiles", previous)
+        logger.removeHandler(handler)
+    assert status == 0
+    assert {"_start", "_step"} <= set(compiled)  # the log was read
+    assert [n for n in compiled if n not in programs] == []

@@ -20,7 +20,7 @@ from jax.typing import ArrayLike
 
 from vswim import hydro as hydro_models
 from vswim._checks import needs_x64
-from vswim._compile import jit
+from vswim._compile import at_the_edge, jit
 from vswim.hydro import ModelLike
 from vswim.small_amplitude import (
     best_at_power,
@@ -87,6 +87,10 @@ def U(Phi: ArrayLike, rho: ArrayLike) -> jax.Array:
 
     U(Phi, rho) = 3 rho / (2 (1 + 2 rho)^3) [4 sin(Phi) (1 - 6 rho cos^2 Phi) + rho / sin^2 Phi]
     """
+    return _drift_function(Phi, rho)
+
+
+def _U(Phi: ArrayLike, rho: ArrayLike) -> jax.Array:
     Phi, rho = jnp.asarray(Phi), jnp.asarray(rho)
     s, c = jnp.sin(Phi), jnp.cos(Phi)
     return (
@@ -95,6 +99,12 @@ def U(Phi: ArrayLike, rho: ArrayLike) -> jax.Array:
         / (2.0 * (1.0 + 2.0 * rho) ** 3)
         * (4.0 * s * (1.0 - 6.0 * rho * c**2) + rho / s**2)
     )
+
+
+# The closed forms below are evaluated as one program each where their arguments are concrete
+# (applied eagerly, each of their operations would compile one) and traced inline where they
+# are not; the model enters through its coupling, a number.
+_drift_function = at_the_edge(_U)
 
 
 @needs_x64
@@ -117,7 +127,14 @@ def drift(Phi, rho, delta, eps, stroke: FourierStroke, hydro: ModelLike = "paper
 @needs_x64
 def harmonic_drift(Phi, rho, delta, eps, theta, hydro: ModelLike = "paper") -> jax.Array:
     """Harmonic-stroke V-robot drift ``V = eps^2 delta U(Phi, rho) sin(theta)`` (eq. VV)."""
-    return coupling(hydro) * eps**2 * delta * U(Phi, rho) * jnp.sin(theta)
+    return _harmonic_drift_program(coupling(hydro), Phi, rho, delta, eps, theta)
+
+
+def _harmonic_drift(k, Phi, rho, delta, eps, theta) -> jax.Array:
+    return k * eps**2 * delta * _U(Phi, rho) * jnp.sin(theta)
+
+
+_harmonic_drift_program = at_the_edge(_harmonic_drift)
 
 
 @needs_x64
@@ -142,8 +159,15 @@ def power(Phi, rho, eps, stroke: FourierStroke) -> jax.Array:
 def harmonic_power(Phi, rho, eps, theta) -> jax.Array:
     """Harmonic-stroke power (eq. P5): ``P = 6 eps^2 rho W / (1 + 2 rho)^2``,
     ``W = 1 + rho (1 + sin(2 Phi) cos(theta))``."""
+    return _harmonic_power_program(Phi, rho, eps, theta)
+
+
+def _harmonic_power(Phi, rho, eps, theta) -> jax.Array:
     w = 1.0 + rho * (1.0 + jnp.sin(2.0 * Phi) * jnp.cos(theta))
     return 6.0 * eps**2 * rho * w / (1.0 + 2.0 * rho) ** 2
+
+
+_harmonic_power_program = at_the_edge(_harmonic_power)
 
 
 @needs_x64
@@ -153,8 +177,15 @@ def harmonic_efficiency(Phi, rho, delta, eps, theta, hydro: ModelLike = "paper")
     ``E = eps^2 delta^2 sin^2(theta) U^2 (1 + 2 rho)^2 / (2 rho W)`` (times ``coupling^2``).
     The paper's printed eq. P6 has a different, wrong prefactor: see :func:`printed_efficiency`.
     """
-    v = harmonic_drift(Phi, rho, delta, eps, theta, hydro)
-    return 3.0 * v**2 / harmonic_power(Phi, rho, eps, theta)
+    return _harmonic_efficiency_program(coupling(hydro), Phi, rho, delta, eps, theta)
+
+
+def _harmonic_efficiency(k, Phi, rho, delta, eps, theta) -> jax.Array:
+    v = _harmonic_drift(k, Phi, rho, delta, eps, theta)
+    return 3.0 * v**2 / _harmonic_power(Phi, rho, eps, theta)
+
+
+_harmonic_efficiency_program = at_the_edge(_harmonic_efficiency)
 
 
 @needs_x64
@@ -228,13 +259,20 @@ def best_phase_efficiency(
     ``cos(theta) = (sqrt(a^2 - s^2) - a) / s`` (``theta = pi/2`` at ``Phi = pi/2``). Not ``pi/2``
     in general: the power's cross term ``l~_tau phi~_tau sin(2 Phi)`` rewards a phase shift.
     """
+    return _best_phase_program(coupling(hydro), Phi, rho, delta, eps)
+
+
+def _best_phase(k, Phi, rho, delta, eps) -> tuple[jax.Array, jax.Array]:
     a = 1.0 + rho
     s = rho * jnp.sin(2.0 * Phi)
     safe = jnp.where(jnp.abs(s) > 1e-300, s, 1.0)
     # (sqrt(a^2 - s^2) - a) / s, written without cancellation: -s / (sqrt(a^2 - s^2) + a)
     cos_theta = jnp.where(jnp.abs(s) > 1e-300, -safe / (jnp.sqrt(a**2 - safe**2) + a), 0.0)
     theta = jnp.arccos(cos_theta)
-    return theta, harmonic_efficiency(Phi, rho, delta, eps, theta, hydro)
+    return theta, _harmonic_efficiency(k, Phi, rho, delta, eps, theta)
+
+
+_best_phase_program = at_the_edge(_best_phase)
 
 
 def _split_stroke(theta, beta, amplitude) -> FourierStroke:

@@ -34,7 +34,7 @@ from vswim._compile import jit
 from vswim.balance import Instant, instantaneous
 from vswim.hydro import Model, ModelLike
 from vswim.hydro.base import pair_separations, sphere_pairs
-from vswim.robots.base import Robot
+from vswim.robots.base import Robot, sphere_radii
 from vswim.stroke import FourierStroke, ShapeSamples, sample_times, synthesise
 
 __all__ = [
@@ -351,7 +351,7 @@ def simulate(
                 "a batch of models, jax.vmap over them",
             )
     if all(is_concrete(x) for x in jax.tree_util.tree_leaves((robot, model))):
-        model.check_spheres(robot.physical_radii())
+        model.check_spheres(sphere_radii(robot)[1])
     eps = as_float64("eps", eps)
     check_range("eps", eps, low=0.0, low_open=False)
     if eps.shape != ():

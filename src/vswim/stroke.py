@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError, Real, as_float64, require_x64
+from vswim._compile import at_the_edge
 from vswim._pytree import pytree_dataclass
 
 __all__ = ["FourierStroke", "ShapeSamples", "harmonic_stroke", "sample_times", "synthesise"]
@@ -84,9 +85,20 @@ def harmonic_stroke(theta: float | jax.Array, theta1: float | jax.Array = 0.0) -
     require_x64("vswim.harmonic_stroke")
     theta = as_float64("theta", theta)
     theta1 = as_float64("theta1", theta1)
+    cos, sin = _harmonic_coefficients(theta, theta1)
+    return FourierStroke(cos=cos, sin=sin)
+
+
+def _harmonic(theta: jax.Array, theta1: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The ``(2, 1)`` coefficients of :func:`harmonic_stroke`."""
     phases = jnp.stack([theta1, theta1 - theta])
     # cos(tau + a) = cos(a) cos(tau) - sin(a) sin(tau)
-    return FourierStroke(cos=jnp.cos(phases)[:, None], sin=-jnp.sin(phases)[:, None])
+    return jnp.cos(phases)[:, None], -jnp.sin(phases)[:, None]
+
+
+#: :func:`_harmonic` as one program where its arguments are concrete (applied eagerly, each of
+#: its operations would compile one), traced inline where they are not.
+_harmonic_coefficients = at_the_edge(_harmonic)
 
 
 class ShapeSamples(NamedTuple):

@@ -26,6 +26,7 @@ import vswim
 from vswim._checks import ParameterError
 from vswim.hydro import Model, two_sphere
 from vswim.robots import Robot
+from vswim.robots.base import sphere_radii
 
 __all__ = ["TOLERANCE", "ClosestApproach", "closest_approach", "warning"]
 
@@ -79,7 +80,7 @@ def closest_approach(
     """The closest approach of two spheres of ``robot`` over the simulated period ``result``,
     and the pair error of ``model`` for them there; ``None`` for a robot of one sphere."""
     positions = np.asarray(result.positions)
-    radii = np.asarray(robot.physical_radii(), dtype=float)
+    radii = np.asarray(sphere_radii(robot)[1], dtype=float)
     n = positions.shape[1]
     best: tuple[float, int, int, int] | None = None
     for nu, mu in itertools.combinations(range(n), 2):

@@ -44,6 +44,7 @@ import vswim
 from vswim.app.config import MAX_SAMPLE_MODES, MAX_SAMPLES
 from vswim.hydro import Model
 from vswim.robots import Robot
+from vswim.robots.base import sphere_radii
 
 __all__ = [
     "FACTOR",
@@ -246,7 +247,7 @@ def check(
         return period_values(result, None if value is None else float(value(result)))
 
     at_n, at_4n = values(coarse), values(fine)
-    floor = floors(fine, robot.drag_radii(), unit if value is not None else None)
+    floor = floors(fine, sphere_radii(robot)[0], unit if value is not None else None)
     return Check(samples, fine_samples, at_n, at_4n, floor, errors(at_n, at_4n, floor))
 
 

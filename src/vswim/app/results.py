@@ -27,11 +27,21 @@ from vswim.app.config import Config, build_robot
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.optimise import Failure, OptimisationResult
 from vswim.robots import Robot
+from vswim.robots.base import sphere_radii
 from vswim.trajectory import circle_radius
 
 #: :func:`vswim.trajectory.circle_radius` compiled as one program (applied eagerly, each of its
 #: operations would compile one).
 _circle_radius = jit(circle_radius)
+
+
+def _reference_shape(robot: Robot) -> jax.Array:
+    return robot.reference_shape()
+
+
+#: :meth:`Robot.reference_shape` compiled as one program (applied eagerly, each of its
+#: operations would compile one).
+_reference_program = jit(_reference_shape)
 
 __all__ = [
     "JSON",
@@ -82,7 +92,7 @@ def efficiency_formula(drag_radii: Any) -> str:
 def units(robot: Robot) -> dict[str, str]:
     """:data:`UNITS`, with the robot's own efficiency formula (that of ``efficiency_pull``,
     ``E_pull = D V^2 / P``, holds for every robot)."""
-    efficiency = f"{efficiency_formula(robot.drag_radii())}, dimensionless"
+    efficiency = f"{efficiency_formula(sphere_radii(robot)[0])}, dimensionless"
     return dict(UNITS) | {"efficiency": efficiency}
 
 
@@ -91,8 +101,9 @@ def robot_entry(cfg: Config, robot: Robot) -> dict[str, Any]:
     ``R_nu`` (units of ``R_char``) and physical radii ``a_nu = (2 delta / 3) R_nu`` (``L``)."""
     entry: dict[str, Any] = dict(cfg.robot.to_dict())
     entry |= {name: float(getattr(robot, name)) for name in robot.geometry}
-    entry["drag_radii"] = np.asarray(robot.drag_radii()).tolist()
-    entry["physical_radii"] = np.asarray(robot.physical_radii()).tolist()
+    drag, physical = sphere_radii(robot)
+    entry["drag_radii"] = np.asarray(drag).tolist()
+    entry["physical_radii"] = np.asarray(physical).tolist()
     return entry
 
 
@@ -199,10 +210,11 @@ def result_arrays(
     # written only where they are filled
     arrays = {name: np.asarray(value) for name, value in result._asdict().items()
               if value is not None}  # fmt: skip
+    drag, physical = sphere_radii(robot)
     arrays |= {
-        "drag_radii": np.asarray(robot.drag_radii()),
-        "physical_radii": np.asarray(robot.physical_radii()),
-        "reference_shape": np.asarray(robot.reference_shape()),
+        "drag_radii": np.asarray(drag),
+        "physical_radii": np.asarray(physical),
+        "reference_shape": np.asarray(_reference_program(robot)),
         "stroke_cos": np.asarray(stroke.cos),
         "stroke_sin": np.asarray(stroke.sin),
         "eps": np.asarray(cfg.stroke.eps),

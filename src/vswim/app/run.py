@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import vswim
@@ -54,6 +53,7 @@ from vswim.app.config import (
     build_stroke,
     load_config,
 )
+from vswim.app.config.build import compiled_decode
 from vswim.app.figure_files import CONVERGENCE, CURVATURE, FIGURES, TRAJECTORY
 from vswim.app.io import (
     npz_bytes,
@@ -375,9 +375,16 @@ def _with_overrides(cfg: Config, steps: int | None, starts: int | None) -> Confi
     return dataclasses.replace(cfg, optimiser=optimiser)
 
 
-#: :func:`vswim.objectives.random_parameters` compiled as one program (applied eagerly, each of
-#: its operations would compile one).
-_random_parameters = jit(objectives.random_parameters, static_argnums=2)
+def _seeded_random_parameters(
+    problem: objectives.Problem, seed: int, starts: int
+) -> dict[str, jax.Array]:
+    """:func:`vswim.objectives.random_parameters` from ``jax.random.key(seed)``."""
+    return objectives.random_parameters(problem, jax.random.key(seed), starts)
+
+
+#: :func:`_seeded_random_parameters` compiled as one program, the key made inside it (applied
+#: eagerly, each of their operations would compile one).
+_random_parameters = jit(_seeded_random_parameters, static_argnums=2)
 
 
 def _starting_points(
@@ -391,11 +398,12 @@ def _starting_points(
     # stacked in NumPy (exact), not by JAX ops that would each compile a program
     params = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], first)
     if starts > 1:
-        rest = _random_parameters(problem, jax.random.key(cfg.stroke.seed), starts - 1)
+        rest = _random_parameters(problem, cfg.stroke.seed, starts - 1)
         params = jax.tree_util.tree_map(
             lambda a, b: np.concatenate([a, np.asarray(b)], axis=0), params, rest
         )
-    return jax.tree_util.tree_map(jnp.asarray, params), ["configured"] + ["random"] * (starts - 1)
+    origins = ["configured"] + ["random"] * (starts - 1)
+    return jax.tree_util.tree_map(jax.device_put, params), origins
 
 
 class _Signals:
@@ -769,7 +777,9 @@ class _FineProgram:
         if self.future is not None:
             return
         self.future = False
-        first = jax.tree_util.tree_map(lambda x: x[0], self.params)
+        first = jax.tree_util.tree_map(
+            lambda x: jax.ShapeDtypeStruct(np.shape(x)[1:], x.dtype), self.params
+        )
         try:
             shape = jax.eval_shape(objectives.decode, self.problem, first)[1].cos.shape
         except Exception:  # nothing to compile ahead: the check goes on as it did
@@ -827,7 +837,7 @@ def _write_run(
     ``[expect]``, write the results (``fine``: the check's program, compiling)."""
     figures = cfg.output.figures and not request.no_figures
     kind = problem.objective
-    robot, stroke = concrete(*objectives.decode(problem, opt.best_params))
+    robot, stroke = concrete(*compiled_decode(problem, opt.best_params))
     _stage(progress, "simulating the optimum")
     try:
         result = _simulate(cfg, robot, stroke)

@@ -81,7 +81,6 @@ from collections.abc import Sequence
 from typing import Literal, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -593,9 +592,10 @@ def model_mobility(model: ModelLike, radii: Sequence[float], dist: float) -> dic
         )
     a1, a2, dist = _check_pair(radii[0], radii[1], dist)
     r_char = 0.5 * (a1 + a2)
-    positions = jnp.array([[0.0, 0.0], [dist, 0.0]], dtype=jnp.float64)
-    drag = jnp.array([a1 / r_char, a2 / r_char], dtype=jnp.float64)
-    delta = jnp.asarray(1.5 * r_char, dtype=jnp.float64)
+    # NumPy arrays into the program (jnp.array of Python floats would compile one per array)
+    positions = np.array([[0.0, 0.0], [dist, 0.0]], dtype=np.float64)
+    drag = np.array([a1 / r_char, a2 / r_char], dtype=np.float64)
+    delta = np.float64(1.5 * r_char)
     matrix = np.asarray(_pair_matrix(resolved, positions, drag, delta, resolved.is_resistance))
     m = np.linalg.inv(matrix) if resolved.is_resistance else matrix
     m = m * (a1 / r_char)

@@ -216,7 +216,8 @@ class Objective:
     def scale(self, eps: Any, delta: Any, settings: Settings | None = None) -> Any:
         """The natural unit ``eps^2 delta^p`` (times the :attr:`unit_factor` of the settled
         ``settings``, which an objective with one needs), of JAX or NumPy arrays."""
-        unit = eps**2 * jnp.ones_like(delta) if self.delta_power == 0 else eps**2 * delta
+        xp = jnp if isinstance(eps, jax.Array) or isinstance(delta, jax.Array) else np
+        unit = eps**2 * xp.ones_like(delta) if self.delta_power == 0 else eps**2 * delta
         for _ in range(self.delta_power - 1):
             unit = unit * delta
         if self.unit_factor is not None:
@@ -248,7 +249,7 @@ class Objective:
         return self.measure(result, settings)
 
     def loss(
-        self, value: jax.Array, result: SwimResult, settings: Settings, unit: jax.Array
+        self, value: jax.Array, result: SwimResult, settings: Settings, unit: jax.Array | np.ndarray
     ) -> jax.Array:
         """The scaled loss minimised: ``-sign * value / unit``, its square (:attr:`squared`),
         plus the :attr:`penalty`."""

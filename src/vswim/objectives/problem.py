@@ -81,7 +81,8 @@ import numpy as np
 
 from vswim import hydro as hydro_models
 from vswim import robots
-from vswim._checks import ParameterError, Real, as_float64, needs_x64, require_x64
+from vswim._checks import ParameterError, Real, as_float64, is_concrete, needs_x64, require_x64
+from vswim._compile import at_the_edge
 from vswim._pytree import pytree_dataclass, static_field
 from vswim.dynamics import SwimResult, is_dissipative, simulate
 from vswim.hydro import Model, ModelLike
@@ -260,11 +261,17 @@ class Problem:
             )
 
     @property
-    def scale(self) -> jax.Array:
+    def scale(self) -> jax.Array | np.ndarray:
         """The natural unit of the objective (:meth:`Objective.scale`): ``eps^2 delta``
         (drift, circle), ``eps^2 delta^2`` (efficiency, efficiency_pull), ``eps^2``
-        (rotation) or ``M eps^2 delta`` (pose after ``M`` periods)."""
-        return kinds.get(self.objective).scale(self.eps, self.robot.delta, self.settings)
+        (rotation) or ``M eps^2 delta`` (pose after ``M`` periods); a NumPy array where
+        ``eps`` and ``delta`` are concrete."""
+        eps: Any = self.eps
+        delta: Any = self.robot.delta
+        if is_concrete(eps) and is_concrete(delta):
+            # in NumPy: the same IEEE products, without a program per JAX operation
+            eps, delta = np.asarray(eps), np.asarray(delta)
+        return kinds.get(self.objective).scale(eps, delta, self.settings)
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -516,11 +523,11 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
     if problem.stroke in ("phase", "harmonic"):
         lag = np.angle(c[0, 0] - 1j * s[0, 0]) - np.angle(c[1, 0] - 1j * s[1, 0])
         theta = float(np.clip(np.mod(lag, 2 * np.pi), 1e-3, np.pi - 1e-3))
-        params["theta"] = jnp.asarray(np.log(theta / (np.pi - theta)))
+        params["theta"] = jax.device_put(np.log(theta / (np.pi - theta)))
         if problem.stroke == "harmonic":
             a1, a2 = np.hypot(c[0, 0], s[0, 0]), np.hypot(c[1, 0], s[1, 0])
             beta = float(np.clip(np.arctan2(a2, a1), 1e-3, np.pi / 2 - 1e-3))
-            params["split"] = jnp.asarray(np.log(beta / (np.pi / 2 - beta)))
+            params["split"] = jax.device_put(np.log(beta / (np.pi / 2 - beta)))
     elif problem.stroke == "fourier":
         cos = np.zeros((_rows(problem), problem.modes))
         sin = np.zeros((_rows(problem), problem.modes))
@@ -532,10 +539,10 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
                 "stroke_coefficients",
                 "the initial stroke has all coefficients zero: it has no direction",
             )
-        params["coefficients"] = jnp.asarray(z)
+        params["coefficients"] = jax.device_put(z)
     robot = problem.robot
     for name in problem.geometry:
-        bounds = getattr(problem, f"{name}_bounds")
+        bounds = np.asarray(getattr(problem, f"{name}_bounds"), dtype=float)
         value = float(getattr(robot, name))
         lo, hi = (float(b) for b in bounds)
         if not lo < value < hi:
@@ -543,10 +550,20 @@ def initial_parameters(problem: Problem, stroke: FourierStroke) -> dict[str, jax
                 f"{name}_bounds",
                 f"the robot's {name} = {value} lies outside {name}_bounds [{lo}, {hi}]",
             )
-        if type(robot).geometry[name] == "log":
-            value, bounds = np.log(value), jnp.log(bounds)
-        params[name] = _logit_between(jnp.asarray(value), bounds)
+        log = type(robot).geometry[name] == "log"
+        params[name] = _initial_logit(np.log(value) if log else np.float64(value), bounds, log)
     return params
+
+
+def _geometry_logit(x: jax.Array, bounds: jax.Array, log: bool) -> jax.Array:
+    """The unconstrained parameter of a geometry value ``x`` in ``bounds`` (``x`` and the
+    bounds' logarithms for a ``"log"`` parameter)."""
+    return _logit_between(x, jnp.log(bounds) if log else bounds)
+
+
+#: :func:`_geometry_logit` as one program (applied eagerly, each of its operations would
+#: compile one).
+_initial_logit = at_the_edge(_geometry_logit, static_argnums=2)
 
 
 @needs_x64

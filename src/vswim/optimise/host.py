@@ -41,7 +41,6 @@ from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from vswim import _aot as aot
@@ -188,7 +187,9 @@ class OptimisationResult(NamedTuple):
     def best_params(self) -> dict[str, jax.Array]:
         """The unconstrained parameters of the best start."""
         # indexed in NumPy: a JAX index would compile a program for each leaf's shape
-        return jax.tree_util.tree_map(lambda x: jnp.asarray(np.asarray(x)[self.best]), self.params)
+        return jax.tree_util.tree_map(
+            lambda x: jax.device_put(np.asarray(x)[self.best]), self.params
+        )
 
 
 class OptimisationError(FloatingPointError):
@@ -429,7 +430,7 @@ def optimise(
         if not active.any():
             break
         out = aot.call(_step, "step", problem, params, opt_state, value, grad,
-                       jnp.asarray(active), method=optimiser.method)  # fmt: skip
+                       jax.device_put(active), method=optimiser.method)  # fmt: skip
         if np.asarray(out.verdict).any():
             out = out._replace(verdict=_diagnosed(problem, out, optimiser))
         status = _host(_advance(status, k, active, losses[k - 1], out, optimiser.rules))

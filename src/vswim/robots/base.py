@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError, ParameterTypeError
+from vswim._compile import jit
 from vswim._registry import Registry
 
 if TYPE_CHECKING:
@@ -38,7 +39,15 @@ if TYPE_CHECKING:
     from vswim.objectives import Problem
     from vswim.stroke import FourierStroke
 
-__all__ = ["Robot", "describe_config_value", "get", "kinds", "physical_radii", "register"]
+__all__ = [
+    "Robot",
+    "describe_config_value",
+    "get",
+    "kinds",
+    "physical_radii",
+    "register",
+    "sphere_radii",
+]
 
 
 class Robot(abc.ABC):
@@ -100,7 +109,7 @@ class Robot(abc.ABC):
 
     def physical_radii(self) -> jax.Array:
         """Sphere radii ``a_nu = (2 delta / 3) R_nu`` in units of ``L``, shape ``(n,)``."""
-        return (2.0 * self.delta / 3.0) * self.drag_radii()
+        return _physical(self.delta, self.drag_radii())
 
     def angle_margin(self, q: jax.Array) -> jax.Array:
         """The smallest distance of a joint angle from the ends of its range over the shapes
@@ -281,6 +290,31 @@ def describe_config_value(value: Any) -> str:
 def physical_radii(robot: Robot) -> jax.Array:
     """Sphere radii ``a_nu = (2 delta / 3) R_nu`` in units of ``L``, shape ``(n,)``."""
     return robot.physical_radii()
+
+
+def _physical(delta: Any, drag: Any) -> Any:
+    """``a_nu = (2 delta / 3) R_nu``, of JAX or NumPy arrays."""
+    return (2.0 * delta / 3.0) * drag
+
+
+def _drag(robot: Robot) -> jax.Array:
+    return robot.drag_radii()
+
+
+_drag_program = jit(_drag)
+
+
+def sphere_radii(robot: Robot) -> tuple[Any, Any]:
+    """``(robot.drag_radii(), robot.physical_radii())``. For a concrete robot, NumPy arrays: the
+    drag radii from one compiled program (applied eagerly, each of their operations would
+    compile one), the physical radii from them by the same IEEE products as
+    :meth:`Robot.physical_radii` (the same bits, but where XLA would flush a subnormal
+    radius to zero)."""
+    drag = _drag_program(robot)
+    if isinstance(drag, jax.core.Tracer):  # a traced robot, or a call inside a trace
+        return drag, _physical(robot.delta, drag)
+    drag = np.asarray(drag)
+    return drag, _physical(np.asarray(robot.delta), drag)
 
 
 R = TypeVar("R", bound=type[Robot])

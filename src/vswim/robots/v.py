@@ -22,7 +22,7 @@ from vswim._checks import ParameterError, Real, as_float64, check_range, is_conc
 from vswim._pytree import pytree_dataclass
 from vswim.balance import Instant
 from vswim.hydro import Model, ModelLike
-from vswim.robots.base import Robot, register
+from vswim.robots.base import Robot, register, sphere_radii
 from vswim.stroke import FourierStroke
 
 if TYPE_CHECKING:
@@ -67,8 +67,11 @@ class VRobot(Robot):
         check_range("Phi", self.Phi, low=0.0, high=jnp.pi)
         check_range("rho", self.rho, low=0.0)
         check_range("delta", self.delta, low=0.0)
-        if is_concrete(self.rho) and not np.all(np.asarray(self.drag_radii()) > 0):
-            r0, r1 = (float(x) for x in np.asarray(self.drag_radii())[:2])
+        # the radii as the simulation computes them (XLA flushes a subnormal R1 to zero), in
+        # one program rather than one per operation
+        radii = sphere_radii(self)[0] if is_concrete(self.rho) else None
+        if isinstance(radii, np.ndarray) and not np.all(radii > 0):
+            r0, r1 = (float(x) for x in radii[:2])
             raise ParameterError(
                 "rho",
                 f"rho gives drag radii R0 = 3 / (1 + 2 rho) = {r0:.3g}, R1 = rho R0 = {r1:.3g} "

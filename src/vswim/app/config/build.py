@@ -10,7 +10,7 @@ import numpy as np
 from vswim._compile import jit
 from vswim.app.config.sections import Config, ObjectiveConfig
 from vswim.dynamics import SwimResult, simulate
-from vswim.objectives import Problem, coefficient_norm
+from vswim.objectives import Problem, coefficient_norm, decode
 from vswim.optimise import Optimiser
 from vswim.robots import Robot
 from vswim.stroke import FourierStroke
@@ -18,6 +18,9 @@ from vswim.stroke import FourierStroke
 #: :func:`vswim.objectives.coefficient_norm` compiled as one program (applied eagerly, each of
 #: its operations would compile one).
 compiled_coefficient_norm = jit(coefficient_norm)
+#: :func:`vswim.objectives.decode` compiled as one program (applied eagerly, each of its
+#: operations would compile one).
+compiled_decode = jit(decode)
 
 __all__ = ["build_optimiser", "build_problem", "build_robot", "build_stroke", "simulate_initial"]
 

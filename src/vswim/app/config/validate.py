@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 
 from vswim import robots
-from vswim._compile import jit
 from vswim.app.config.build import (
     build_problem,
     build_robot,
     build_stroke,
     compiled_coefficient_norm,
+    compiled_decode,
     simulate_initial,
 )
 from vswim.app.config.sections import (
@@ -51,16 +51,11 @@ from vswim.dynamics import ModelBreakdownError, StrokeInfeasibleError, SwimResul
 from vswim.objectives import (
     Problem,
     asymptotic_reference,
-    decode,
     initial_parameters,
 )
 from vswim.stroke import FourierStroke
 
 __all__ = ["load_config", "parse_config", "validate"]
-
-#: :func:`vswim.objectives.decode` compiled as one program (applied eagerly, each of its
-#: operations would compile one).
-_decode = jit(decode)
 
 
 def validate(cfg: Config, tables: Mapping[str, Table]) -> Config:
@@ -213,7 +208,7 @@ def _check_budget_start(cfg: Config, problem: Problem, initial: SwimResult, t: T
 def _starting_stroke(problem: Problem, initial: FourierStroke) -> FourierStroke:
     """The stroke the optimiser starts from: ``initial`` brought into the problem's family and
     budget, as concrete arrays (so that :func:`simulate` checks it)."""
-    start = _decode(problem, initial_parameters(problem, initial))[1]
+    start = compiled_decode(problem, initial_parameters(problem, initial))[1]
     return FourierStroke(cos=np.asarray(start.cos), sin=np.asarray(start.sin))
 
 
