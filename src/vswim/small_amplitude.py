@@ -44,6 +44,7 @@ Units as in docs/model.md §1: lengths in ``L``, time in ``1/omega``, forces in
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -56,6 +57,7 @@ from vswim._checks import ParameterError, needs_x64
 from vswim._compile import jit
 from vswim.balance import instantaneous
 from vswim.hydro import ModelLike
+from vswim.robots.base import reference_shape, sphere_radii
 from vswim.stroke import FourierStroke
 
 if TYPE_CHECKING:
@@ -88,7 +90,7 @@ DIRECTIONS: dict[str, tuple[float, float, float]] = {
 
 
 def _shape(robot: Robot, q: jax.Array | None) -> jax.Array:
-    return robot.reference_shape() if q is None else jnp.asarray(q, dtype=jnp.float64)
+    return reference_shape(robot) if q is None else jnp.asarray(q, dtype=jnp.float64)
 
 
 @needs_x64
@@ -151,7 +153,12 @@ def curvature(
     remains is the body-frame mean velocity's form (``<U_x> = eps^2 sum_{j<k} F_jk a_jk /
     (2 pi)``), the same for a robot that does not rotate.
     """
-    exterior, bracket_term = _curvature_parts(robot, hydro_models.get(hydro), _shape(robot, q))
+    return _curvature(robot, hydro_models.get(hydro), _shape(robot, q), bracket)
+
+
+@functools.partial(jit, static_argnums=3)
+def _curvature(robot: Robot, model: Any, q: jax.Array, bracket: bool) -> jax.Array:
+    exterior, bracket_term = _curvature_parts(robot, model, q)
     return -exterior + bracket_term if bracket else -exterior
 
 
@@ -304,7 +311,7 @@ def _outcome(
     motion = float(eps**2 * 0.5 * np.pi * np.real(z.conj() @ h @ z))
     power = float(eps**2 * 0.5 * np.real(z.conj() @ g @ z))
     velocity = motion / (2.0 * np.pi)
-    radii_sum = float(np.sum(np.asarray(robot.drag_radii())))
+    radii_sum = float(np.sum(sphere_radii(robot)[0]))
     return OptimalStroke(
         stroke=_harmonic(z),
         motion=motion,
@@ -414,7 +421,7 @@ def pulled_reference(
     ref = reference(dataclasses.replace(problem, objective="efficiency"), robot)
     if ref is None:
         return None
-    radii_sum = float(np.sum(np.asarray(robot.drag_radii())))
+    radii_sum = float(np.sum(sphere_radii(robot)[0]))
     ratio = float(pull_drag(robot, problem.hydro)) / radii_sum
     out = dict(ref)
     for key in ("value", "equal_split_value"):
@@ -448,7 +455,7 @@ def problem_optimum(problem: Any, robot: Robot) -> dict[str, Any] | None:
     budget = float(problem.budget_value)
     efficiency = kind.quantity == "efficiency"
     rows = len(robot.shape_names)
-    radii_sum = float(np.sum(np.asarray(robot.drag_radii())))
+    radii_sum = float(np.sum(sphere_radii(robot)[0]))
     per = "per period" if kind.quantity == "rotation" else "mean velocity"
 
     def out(value: float, formula: str, best: OptimalStroke | None = None, **extra: float):
@@ -539,7 +546,7 @@ def curvature_map(
     c = _direction(direction)
     model = hydro_models.get(hydro)
     qj, qk = np.meshgrid(np.asarray(values[0], float), np.asarray(values[1], float))
-    q = np.tile(np.asarray(robot.reference_shape(), dtype=float), (qj.size, 1))
+    q = np.tile(np.asarray(reference_shape(robot), dtype=float), (qj.size, 1))
     q[:, j], q[:, k] = qj.ravel(), qk.ravel()
     exterior, bracket_term = jax.vmap(lambda x: _curvature_parts(robot, model, x))(jnp.asarray(q))
     f = -exterior + bracket_term if bracket else -exterior

@@ -27,7 +27,7 @@ from vswim.app.config import Config, build_robot
 from vswim.app.io import npz_bytes, write_atomic
 from vswim.optimise import Failure, OptimisationResult
 from vswim.robots import Robot
-from vswim.robots.base import sphere_radii
+from vswim.robots.base import reference_shape, sphere_radii
 from vswim.trajectory import circle_radius
 
 #: :func:`vswim.trajectory.circle_radius` compiled as one program (applied eagerly, each of its
@@ -35,13 +35,20 @@ from vswim.trajectory import circle_radius
 _circle_radius = jit(circle_radius)
 
 
-def _reference_shape(robot: Robot) -> jax.Array:
-    return robot.reference_shape()
+def objective_value(problem: objectives.Problem, period: vswim.SwimResult) -> Any:
+    """The objective's value (unscaled) for one simulated period, computed on its NumPy
+    arrays: a value that is a field, or a product of one, needs no JAX operation (each would
+    compile a program); one that applies JAX functions to them does so as before."""
+    return problem.kind.value(jax.tree_util.tree_map(np.asarray, period), problem.settings)
 
 
-#: :meth:`Robot.reference_shape` compiled as one program (applied eagerly, each of its
-#: operations would compile one).
-_reference_program = jit(_reference_shape)
+def _boundary_clearance(model: Any, physical_radii: Any) -> jax.Array:
+    return model.boundary_clearance(physical_radii)
+
+
+#: the model's :meth:`~vswim.hydro.Model.boundary_clearance`, compiled as one program
+_clearance = jit(_boundary_clearance)
+
 
 __all__ = [
     "JSON",
@@ -59,6 +66,7 @@ __all__ = [
     "json_bytes",
     "mode_one",
     "objective_of_loss",
+    "objective_value",
     "result_arrays",
     "run_payload",
     "units",
@@ -120,7 +128,7 @@ def wall_entry(cfg: Config, robot: Robot, result: vswim.SwimResult) -> dict[str,
         return {}
     force, release = np.asarray(result.normal_force), np.asarray(result.normal_velocity)
     model = cfg.model.model()
-    gap = model.boundary_clearance(robot.physical_radii())
+    gap = _clearance(model, sphere_radii(robot)[1])
     return {
         "wall": {
             "model": cfg.model.hydro,
@@ -214,7 +222,7 @@ def result_arrays(
     arrays |= {
         "drag_radii": np.asarray(drag),
         "physical_radii": np.asarray(physical),
-        "reference_shape": np.asarray(_reference_program(robot)),
+        "reference_shape": np.asarray(reference_shape(robot)),
         "stroke_cos": np.asarray(stroke.cos),
         "stroke_sin": np.asarray(stroke.sin),
         "eps": np.asarray(cfg.stroke.eps),
@@ -469,8 +477,7 @@ def run_payload(
     optimisation history, the small-amplitude reference, the ``[expect]`` checks, units,
     versions and the config with its defaults and ``overrides``."""
     kind = problem.objective
-    objective, settings = problem.kind, problem.settings
-    value = float(objective.value(result, settings))
+    value = float(objective_value(problem, result))
     scale = float(problem.scale)
     scaled = value / scale
     mode = mode_one(stroke) if problem.stroke in ("phase", "harmonic") else None

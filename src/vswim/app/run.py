@@ -70,6 +70,7 @@ from vswim.app.results import (
     evaluate_payload,
     mode_one,
     objective_of_loss,
+    objective_value,
     result_arrays,
     run_payload,
     versions,
@@ -802,10 +803,9 @@ def _resolution(
     """The optimum simulated once more at ``4 N`` samples and compared with ``result`` (its
     period at ``N = [model] samples``): drift, power, efficiencies, rotation, displacement and
     the objective's value (:mod:`vswim.app.resolution`)."""
-    objective, settings = problem.kind, problem.settings
     return resolution.check(
         robot, stroke, eps=cfg.stroke.eps, hydro=cfg.model.model(), samples=cfg.model.samples,
-        value=lambda period: objective.value(period, settings), unit=float(problem.scale),
+        value=lambda period: objective_value(problem, period), unit=float(problem.scale),
         coarse=result,
     )  # fmt: skip
 

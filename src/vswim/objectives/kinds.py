@@ -261,8 +261,8 @@ class Objective:
     def from_loss(self, loss: jax.Array) -> jax.Array:
         """The scaled value ``value / unit`` from the loss (for a :attr:`penalty`: the
         penalised scaled value, equal to it where the constraint holds)."""
-        if self.squared:
-            return jnp.sqrt(loss)
+        if self.squared:  # NumPy's square root of a NumPy loss: correctly rounded, as XLA's
+            return jnp.sqrt(loss) if isinstance(loss, jax.Array) else np.sqrt(loss)
         return -self.sign * loss
 
     def settle(self, given: Settings) -> dict[str, Any]:

@@ -45,6 +45,7 @@ __all__ = [
     "get",
     "kinds",
     "physical_radii",
+    "reference_shape",
     "register",
     "sphere_radii",
 ]
@@ -302,6 +303,15 @@ def _drag(robot: Robot) -> jax.Array:
 
 
 _drag_program = jit(_drag)
+
+
+def _reference(robot: Robot) -> jax.Array:
+    return robot.reference_shape()
+
+
+#: ``robot.reference_shape()`` compiled as one program (applied eagerly, each of its
+#: operations would compile one); inside a trace it is traced inline.
+reference_shape = jit(_reference)
 
 
 def sphere_radii(robot: Robot) -> tuple[Any, Any]:
