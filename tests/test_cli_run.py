@@ -699,16 +699,16 @@ def _program_names() -> set[str]:
 
 @pytest.mark.parametrize(
     "name",
-    ["paper_phase.toml", "default.toml", "steer_turn.toml", "wall_v.toml"],
+    ["paper_phase.toml", "default.toml", "wall_v.toml"],
 )
 def test_a_run_applies_no_jax_operation_outside_its_programs(tmp_path, name):
     """Every program a run compiles (or reads from the cache) is one of vswim's: no JAX
     operation is applied on its own (each would trace, lower and compile a program of one
     operation, about 10-20 ms apiece, also on a warm start). The in-memory caches are cleared
     first, so that what an earlier test compiled is compiled, and logged, again. The V-robot
-    in free space and near the wall, and the steering V; the constructors of the linear and
-    tree robots (linear_four_spheres, four_sphere_turn) and the pose objective's report
-    (steer_pose) still apply single operations."""
+    in free space and near the wall; the constructors of the steering V, the linear chain and
+    the tree (their radii normalisation, which as one program rounds differently) and the
+    pose objective's report still apply single operations."""
     programs = _program_names()
     assert {"_simulate", "_start", "_step", "decode"} <= programs  # the reader finds them
     compiled: list[str] = []

@@ -25,7 +25,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from vswim._checks import ParameterError, Real, as_float64, check_range, is_concrete, require_x64
-from vswim._compile import at_the_edge
 from vswim._pytree import pytree_dataclass
 from vswim.robots.base import Robot, register
 
@@ -76,7 +75,11 @@ class SteeringVRobot(Robot):
                 "radii", f"radii must have shape (3,) (R0, R1, R2), got shape {radii.shape}"
             )
         check_range("radii", radii, low=0.0)
-        object.__setattr__(self, "radii", _to_sum_three(radii))
+        # scale to max 1 first, so that the sum cannot overflow (in two steps: XLA flushes
+        # the subnormal 1 / max to zero for max > 4.5e307)
+        root = jnp.sqrt(jnp.max(radii, axis=-1, keepdims=True))
+        radii = radii / root / root
+        object.__setattr__(self, "radii", 3.0 * radii / jnp.sum(radii, axis=-1, keepdims=True))
         if is_concrete(radii) and not np.all(np.asarray(self.radii) > 0):
             raise ParameterError(
                 "radii",
@@ -133,16 +136,3 @@ class SteeringVRobot(Robot):
             f"steering V-robot {symbols['Phi']} = {float(self.Phi):.6g}, radii {radii}, "
             f"{symbols['delta']} = {float(self.delta):.4g}"
         )
-
-
-def _sum_three(radii: jax.Array) -> jax.Array:
-    # scale to max 1 first, so that the sum cannot overflow (in two steps: XLA flushes the
-    # subnormal 1 / max to zero for max > 4.5e307)
-    root = jnp.sqrt(jnp.max(radii, axis=-1, keepdims=True))
-    radii = radii / root / root
-    return 3.0 * radii / jnp.sum(radii, axis=-1, keepdims=True)
-
-
-#: :func:`_sum_three` as one program for concrete radii (applied eagerly, each of its
-#: operations would compile one), traced inline otherwise.
-_to_sum_three = at_the_edge(_sum_three)
